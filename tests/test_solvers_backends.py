@@ -88,3 +88,35 @@ def test_central_differences_option():
     assert r.success and case.f_error(r.fun) <= 1e-6
     with pytest.raises(ValueError, match="forward' or 'central"):
         solvers.minimize(case.problem, "scipy-slsqp", fd="backward")
+
+
+def _steep(case, k):
+    """The case with every constraint multiplied by k: the same optimum, k times steeper."""
+    pb = case.problem
+
+    def evaluate(x):
+        f, eq, ineq = pb.evaluate(x)[:3]
+        return f, list(k * np.asarray(eq, float)), list(k * np.asarray(ineq, float))
+
+    return solvers.Problem(evaluate, pb.x0, pb.lower, pb.upper, n_eq=pb.n_eq, n_ineq=pb.n_ineq,
+                           names=pb.names)
+
+
+@pytest.mark.parametrize("backend", ["scipy-bfgs-al", "nlopt-auglag"])
+def test_augmented_lagrangian_is_blind_to_constraint_scale(backend):
+    """Gradient-based constraint scaling.
+
+    See docs/theory.md, "Constraint scaling in the augmented-Lagrangian backends".
+
+    HS035's inequality made 1000 times steeper has the same optimum. Scaled, both AL backends
+    find it with little more work than on the original (measured 1.36x for scipy-bfgs-al and
+    1.53x for NLopt: bound 1.6x). Unscaled, the steep penalty costs scipy-bfgs-al 4.4x the
+    evaluations and makes NLopt miss the tolerance, so the last assertion discriminates.
+    """
+    case = hs_problem("HS035")
+    plain = solvers.minimize(case.problem, backend)
+    steep = solvers.minimize(_steep(case, 1e3), backend)
+    assert steep.success and case.f_error(steep.fun) <= 1e-6, steep
+    assert steep.n_evaluations <= 1.6 * plain.n_evaluations
+    off = solvers.minimize(_steep(case, 1e3), backend, scaling="none")
+    assert off.n_evaluations > 2.0 * plain.n_evaluations or not off.success

@@ -7,6 +7,12 @@ stopping rules (local_xtol_rel 1e-8, local_ftol_rel 1e-10, local_maxeval 200: ea
 is solved only to what FD gradients support, not to 1e-14); the outer AUGLAG stops on
 xtol_rel 1e-7 / ftol_rel 1e-10 between feasible iterates; constraint tolerances are feas_tol / 10.
 
+Constraint scaling (``scaling="gradient"``, the default; ``"none"`` switches it off): NLopt
+sees w_j c_j with w_j = min(1, |grad f|_inf / |grad c_j|_inf) at the start point, the rule of
+``scipy-bfgs-al`` (docs/theory.md, "Constraint scaling in the augmented-Lagrangian
+backends"), with tolerances w_j feas_tol / 10, so that the unscaled violation is what is
+controlled.
+
 Python exceptions raised inside NLopt callbacks come back mangled, so each callback catches
 everything, stashes it and raises nlopt.ForcedStop; the stashed exception is re-raised after
 ``optimize`` (a failed point then goes to the step-back driver). NLopt may return the start
@@ -55,7 +61,7 @@ def solve(session: Session, *, local: str = "LD_LBFGS", variant: str | None = No
           xtol_rel: float = 1e-7, ftol_rel: float = 1e-10, local_xtol_rel: float = 1e-8,
           local_ftol_rel: float = 1e-10, local_maxeval: int = 200,
           local_fallback: str | None = "LD_SLSQP", max_restarts: int = 10,
-          box_side_calls: int = 3,
+          box_side_calls: int = 3, scaling: str = "gradient",
           max_failures: int = 20) -> Outcome:
     if local not in _LOCALS:
         raise ValueError(f"local must be one of {', '.join(_LOCALS)}, got {local!r}")
@@ -66,7 +72,21 @@ def solve(session: Session, *, local: str = "LD_LBFGS", variant: str | None = No
         raise ValueError(f"variant must be 'AUGLAG' or 'AUGLAG_EQ', got {variant!r}")
     if variant == "AUGLAG_EQ" and local != "LD_SLSQP" and pb.n_ineq:
         raise ValueError("AUGLAG_EQ with inequalities needs local='LD_SLSQP'")
+    if scaling not in ("gradient", "none"):
+        raise ValueError(f"scaling must be 'gradient' or 'none', got {scaling!r}")
     ctol = 0.1 * session.feas_tol
+    weights = {"eq": np.ones(pb.n_eq), "ineq": np.ones(pb.n_ineq), "set": False}
+
+    def set_weights(x):
+        """Scale the constraints once, from the gradients at the first start point."""
+        if weights["set"] or scaling == "none":
+            return
+        _, g, Je, Ji = session.derivatives(x)
+        gref = max(float(np.max(np.abs(g), initial=0.0)), 1e-8)
+        for key, J in (("eq", Je), ("ineq", Ji)):
+            jmax = np.max(np.abs(J), axis=1, initial=0.0)
+            weights[key] = np.where(jmax > gref, gref / np.maximum(jmax, 1e-300), 1.0)
+        weights["set"] = True
 
     def attempt(x, lo, hi):
         stash: list[BaseException] = []
@@ -111,18 +131,21 @@ def solve(session: Session, *, local: str = "LD_LBFGS", variant: str | None = No
         @guarded
         def eq_con(result, z, grad):
             rec, _, Je, _ = data(z, grad.size > 0)
-            result[:] = rec.eq
+            w = weights["eq"]
+            result[:] = w * rec.eq
             if grad.size > 0:
-                grad[:, :] = Je
+                grad[:, :] = w[:, None] * Je
 
         @guarded
         def ineq_con(result, z, grad):
             rec, _, _, Ji = data(z, grad.size > 0)
-            result[:] = rec.ineq
+            w = weights["ineq"]
+            result[:] = w * rec.ineq
             if grad.size > 0:
-                grad[:, :] = Ji
+                grad[:, :] = w[:, None] * Ji
 
         n = pb.n
+        set_weights(np.clip(np.asarray(x, dtype=float), lo, hi))
         opt = nlopt.opt(getattr(nlopt, variant), n)
 
         def set_local(name):
@@ -138,9 +161,9 @@ def solve(session: Session, *, local: str = "LD_LBFGS", variant: str | None = No
         opt.set_upper_bounds(np.asarray(hi, dtype=float))
         opt.set_min_objective(objective)
         if pb.n_eq:
-            opt.add_equality_mconstraint(eq_con, [ctol] * pb.n_eq)
+            opt.add_equality_mconstraint(eq_con, list(ctol * weights["eq"]))
         if pb.n_ineq:
-            opt.add_inequality_mconstraint(ineq_con, [ctol] * pb.n_ineq)
+            opt.add_inequality_mconstraint(ineq_con, list(ctol * weights["ineq"]))
         opt.set_xtol_rel(xtol_rel)
         opt.set_ftol_rel(ftol_rel)
         x0 = np.clip(np.asarray(x, dtype=float), lo, hi)

@@ -5,6 +5,14 @@ no bound is finite and ``inner="BFGS"``):
 
     L_A(x) = f + lam.h + rho/2 |h|^2 + 1/(2 rho) sum(max(0, mu + rho c)^2 - mu^2)
 
+- constraint scaling (``scaling="gradient"``, the default): the AL works on w_j c_j with
+  w_j = min(1, max(|grad f|_inf, 1e-8) / |grad c_j|_inf) at x0, so that no constraint is
+  steeper than the objective there. An unscaled steep inequality puts a curvature jump of
+  rho |grad c|^2 at its kink (mu + rho c = 0), which L-BFGS-B cannot model: it zig-zags across
+  c = 0, several gradients per iteration (docs/theory.md, "Constraint scaling in the
+  augmented-Lagrangian backends").
+  Multipliers are kept for the scaled constraints; everything reported (violation,
+  complementarity, stationarity) is unscaled. ``scaling="none"`` switches it off.
 - start multipliers: least-squares estimates at x0 (``ls_multipliers``; equalities and the
   inequalities already active), else 0.
 - multipliers after each inner solve: lam <- lam + rho h,  mu <- max(0, mu + rho c)
@@ -46,18 +54,26 @@ def solve(session: Session, *, inner: str = "L-BFGS-B", max_outer: int = 40,
           inner_maxiter: int = 1000, rho0: float | None = None, rho_factor: float = 10.0,
           reduction: float = 0.25, rho_max: float = 1e12, first_step: float = 0.1,
           ls_multipliers: bool = True, inner_ftol: float = 1e-15, maxls: int = 20,
-          max_failures: int = 20) -> Outcome:
+          scaling: str = "gradient", max_failures: int = 20) -> Outcome:
+    if scaling not in ("gradient", "none"):
+        raise ValueError(f"scaling must be 'gradient' or 'none', got {scaling!r}")
     pb = session.problem
     st = {"lam": np.zeros(pb.n_eq), "mu": np.zeros(pb.n_ineq), "rho": rho0, "V": np.inf,
-          "omega": 1e-1, "outer": 0, "step": None, "s0": None}
+          "omega": 1e-1, "outer": 0, "step": None, "s0": None,
+          "we": np.ones(pb.n_eq), "wi": np.ones(pb.n_ineq)}
     constrained = pb.n_eq + pb.n_ineq > 0
     feas_target = 0.1 * session.feas_tol
     kkt_target = 0.1 * session.kkt_tol
 
-    def al_x(x):
+    def scaled(x):
+        """(record, g, h, c, Je, Ji) with the constraints and their Jacobians scaled."""
         rec, g, Je, Ji = session.derivatives(x)
+        we, wi = st["we"], st["wi"]
+        return rec, g, we * rec.eq, wi * rec.ineq, we[:, None] * Je, wi[:, None] * Ji
+
+    def al_x(x):
+        rec, g, h, c, Je, Ji = scaled(x)
         lam, mu, rho = st["lam"], st["mu"], st["rho"]
-        h, c = rec.eq, rec.ineq
         s = np.maximum(0.0, mu + rho * c)
         val = rec.f + lam @ h + 0.5 * rho * (h @ h) + (s @ s - mu @ mu) / (2 * rho)
         grad = g + Je.T @ (lam + rho * h) + Ji.T @ s
@@ -65,14 +81,20 @@ def solve(session: Session, *, inner: str = "L-BFGS-B", max_outer: int = 40,
 
     def initialise(x):
         rec, g, Je, Ji = session.derivatives(x)
+        if scaling == "gradient":
+            gref = max(float(np.max(np.abs(g), initial=0.0)), 1e-8)
+            for w, J in ((st["we"], Je), (st["wi"], Ji)):
+                jmax = np.max(np.abs(J), axis=1, initial=0.0)
+                w[:] = np.where(jmax > gref, gref / np.maximum(jmax, 1e-300), 1.0)
         if st["rho"] is None:
-            c2 = float(rec.eq @ rec.eq + np.maximum(rec.ineq, 0) @ np.maximum(rec.ineq, 0))
+            he, ci = st["we"] * rec.eq, st["wi"] * rec.ineq
+            c2 = float(he @ he + np.maximum(ci, 0) @ np.maximum(ci, 0))
             st["rho"] = float(np.clip(10 * max(1, abs(rec.f)) / max(1, 0.5 * c2), 1e-8, 1e8))
         if ls_multipliers and constrained:
             kkt = kkt_residual(x, rec.f, g, Je, Ji, rec.ineq, pb.lower, pb.upper,
                                act_tol=max(session.kkt_tol, session.feas_tol))
-            st["lam"] = np.clip(kkt.lam_eq, -1e12, 1e12)
-            st["mu"] = np.clip(kkt.mu_ineq, 0.0, 1e12)
+            st["lam"] = np.clip(kkt.lam_eq / st["we"], -1e12, 1e12)
+            st["mu"] = np.clip(kkt.mu_ineq / st["wi"], 0.0, 1e12)
         st["s0"] = first_step * max(1.0, float(np.max(np.abs(x), initial=0.0)))
 
     def attempt(x, lo, hi):
@@ -127,7 +149,7 @@ def solve(session: Session, *, inner: str = "L-BFGS-B", max_outer: int = 40,
             if (box_lo & (x - lo <= slack)).any() or (box_hi & (hi - x <= slack)).any():
                 # on a side of the step-back box: let the driver enlarge it first
                 return Outcome(x, f"{method} stopped on a step-back box side", 0, False)
-            rec, g, Je, Ji = session.derivatives(x)
+            rec, g, h, c, Je, Ji = scaled(x)
             st["outer"] += 1
             if not constrained:
                 pg = _proj_grad(x, g, lo, hi)
@@ -137,7 +159,6 @@ def solve(session: Session, *, inner: str = "L-BFGS-B", max_outer: int = 40,
                     return Outcome(x, f"{method} stalled: {res.message}", 0, False)
                 continue
             lam, mu, rho = st["lam"], st["mu"], st["rho"]
-            h, c = rec.eq, rec.ineq
             V = max(float(np.max(np.abs(h), initial=0)),
                     float(np.max(np.abs(np.minimum(-c, mu / rho)), initial=0)))
             lam = np.clip(lam + rho * h, -1e12, 1e12)
@@ -145,7 +166,7 @@ def solve(session: Session, *, inner: str = "L-BFGS-B", max_outer: int = 40,
             st["lam"], st["mu"] = lam, mu
             pg = _proj_grad(x, g + Je.T @ lam + Ji.T @ mu, lo, hi)
             stat = float(np.max(np.abs(pg))) / max(1.0, float(np.max(np.abs(g))))
-            comp = float(np.max(np.abs(np.minimum(-c, mu)), initial=0))
+            comp = float(np.max(np.abs(np.minimum(-rec.ineq, mu * st["wi"])), initial=0))
             viol = rec.max_violation
             if viol <= feas_target and comp <= feas_target and stat <= kkt_target:
                 return Outcome(x, f"augmented Lagrangian converged after {st['outer']} outer "
