@@ -47,7 +47,7 @@ def test_checks_apply_the_acceptance_rules():
                                ("4x", "native", "nonlinear", 1.2),
                                ("study", "native", "nonlinear", 1.0),
                                ("study", "calculix", "nonlinear", 1.212))]
-    rows.append({"mesh": "4x", "backend": "native", "analysis": "imperfect 0.5 t, nonlinear",
+    rows.append({"mesh": "4x", "backend": "native", "analysis": "imperfect -0.5 t, nonlinear",
                  "status": "failed: limit point", "stress": np.nan, "load carried": 0.9})
     checks = {c["check"]: c for c in _checks(pd.DataFrame(rows), ["stress"], (1, 2, 4),
                                              ("native", "calculix"), 0.03, 0.05)}
@@ -65,10 +65,10 @@ def test_checks_apply_the_acceptance_rules():
 
 
 def test_imperfection_knocks_the_load_down():
-    """On a thin wall the first-mode imperfection (0.5 t) lowers the load the nonlinear shell
+    """On a thin wall the first-mode imperfection (+-0.5 t) lowers the load the nonlinear shell
     carries below the linear buckling factor: the imperfect analysis sees buckling (a wall
-    loaded to twice its linear factor stops short of it)."""
-    from pdemesh.container.certificate import _imperfect_row
+    loaded to twice its linear factor stops short of it), with either sign of the mode."""
+    from pdemesh.container.certificate import _imperfect_rows
 
     raw = copy.deepcopy(RAW)
     raw["mesh"].update({"n_triangles": 3000})
@@ -76,8 +76,13 @@ def test_imperfection_knocks_the_load_down():
                          "analysis": "elastic"})
     model = ContainerModel(parse(raw, "t.toml"))
     lam1 = model.analyse(model.x0).info["buckling_factor"]
-    row = _imperfect_row(model, model.x0, "study", ["mass"], 0.5, 2.0 * lam1)
-    assert 0.3 * lam1 < row["load carried"] < lam1, (row, lam1)
+    rows = _imperfect_rows(model, model.x0, "study", ["mass"], 0.5, 2.0 * lam1)
+    assert [r["analysis"] for r in rows] == ["imperfect +0.5 t, nonlinear",
+                                             "imperfect -0.5 t, nonlinear"]
+    for row in rows:
+        assert 0.3 * lam1 < row["load carried"] < lam1, (row, lam1)
+    # the two signs are different shells: their load paths differ
+    assert rows[0]["_path"]["max_displacement"] != rows[1]["_path"]["max_displacement"]
 
 
 def _small_optimum(tmp_path, capsys) -> None:
@@ -106,7 +111,8 @@ def test_verify_stores_the_certificate_and_the_report_shows_it(tmp_path, capsys)
     assert rc == (0 if cert["passed"] else 1)
     rows = [(r["mesh"], r["analysis"]) for r in cert["table"]]
     assert rows == [(m, a) for m in ("study", "2x")
-                    for a in ("linear", "nonlinear", "imperfect 0.5 t, nonlinear")]
+                    for a in ("linear", "nonlinear", "imperfect +0.5 t, nonlinear",
+                              "imperfect -0.5 t, nonlinear")]
     assert any("change study -> 2x (native, nonlinear)" in c["check"] for c in cert["checks"])
     assert any("carries the design load" in c["check"] for c in cert["checks"])
     html = (tmp_path / "out" / "report.html").read_text()

@@ -222,7 +222,7 @@ def test_container_report_in_headless_chromium(tmp_path, ccx):
     assert (out / "vtu" / "start.vtu").is_file() and (out / "vtu" / "optimum.vtu").is_file()
     html = (out / "report.html").read_text()
     assert 'href="vtu/optimum.vtu"' in html and "max shear stress" in html
-    assert 'id="certificate"' in html and "imperfect 0.5 t" in html
+    assert 'id="certificate"' in html and "imperfect +0.5 t" in html and "imperfect -0.5 t" in html
     # 2 plots + profile + start/optimum x (shear, alpha) + quality histogram + buckling mode
     page = _check_in_browser(out, tmp_path / "profile", "casadi-ipopt", 10)
     assert {"fig-profile", "fig-quality", "fig-buckling-mode",

@@ -9,9 +9,10 @@ A design found on the study mesh is re-analysed on meshes with ``factors`` times
   every mesh, CalculiX on the meshes of ``calculix_factors``;
 - "nonlinear": corotational large rotations with J2 plasticity (the paper's analysis), native
   on every mesh, CalculiX (NLGEOM) on ``calculix_nonlinear_factors``;
-- "imperfect": the nonlinear elasto-plastic analysis of the wall with its first linear
-  buckling mode added as a geometric imperfection of ``imperfection`` times the wall
-  thickness, loaded up to ``reserve`` times the design load (native; CalculiX has no
+- "imperfect +/-": the nonlinear elasto-plastic analysis of the wall with its first linear
+  buckling mode added as a geometric imperfection of plus and minus ``imperfection`` times
+  the wall thickness (the knock-down of a shell depends on the sign: inward and outward
+  dimples), loaded up to ``reserve`` times the design load (native; CalculiX has no
   imperfection input here). Its ``load carried`` is the largest load factor reached.
 
 One row per (mesh, backend, analysis) holds the values the constraints bound. The verdict,
@@ -21,7 +22,8 @@ with the tolerances of the acceptance rules:
   the two finest meshes, native solver, linear and nonlinear;
 - a second code: native and CalculiX agree within ``backend_tol`` (5 %) on the finest mesh
   both ran (nonlinear: on the nonlinear-to-linear ratio, see below);
-- the imperfect wall carries the full design load (load carried >= 1) on every mesh;
+- the imperfect wall carries the full design load (load carried >= 1) on every mesh, with
+  either sign of the imperfection;
 - every analysis converged and no design check failed.
 
 CalculiX runs its linear analysis on the study mesh and the 2x mesh, its buckling and
@@ -119,40 +121,65 @@ def _row(model, x, label, backend, analysis, outputs, estimate=None,
     return row
 
 
-def _imperfect_row(model, x, label, outputs, amplitude: float, reserve: float) -> dict:
-    """The nonlinear elasto-plastic analysis of the wall with its first buckling mode (native,
-    linear) added at ``amplitude`` wall thicknesses, loaded to ``reserve`` times the load."""
+SIGNS = (1, -1)  # both signs of the mode: the knock-down of a shell depends on the sign
+
+
+def imperfect_label(amplitude: float, sign: int) -> str:
+    """The certificate's analysis name of one imperfect run, e.g. ``imperfect +0.5 t``."""
+    return f"imperfect {'+' if sign > 0 else '-'}{amplitude:g} t, nonlinear"
+
+
+def _imperfect_rows(model, x, label, outputs, amplitude: float, reserve: float,
+                    signs=SIGNS) -> list[dict]:
+    """The nonlinear elasto-plastic analyses of the wall with its first buckling mode (native,
+    linear) added at +-``amplitude`` wall thicknesses, loaded to ``reserve`` times the load.
+
+    The mode is computed once and its sign fixed by :func:`~pdemesh.shell.model.normalise_modes`
+    (largest translation positive), so ``+`` and ``-`` name the same shapes run to run."""
     from dataclasses import replace
 
     from pdemesh.shell import buckle, imperfect, solve
 
+    def row_for(sign):
+        return {"mesh": label, "backend": "native", "analysis": imperfect_label(amplitude, sign)}
+
     t0 = time.perf_counter()
-    row = {"mesh": label, "backend": "native",
-           "analysis": f"imperfect {amplitude:g} t, nonlinear"}
     try:
         a = model.analyse(x, backend="native", analysis="nonlinear", fe=False)
         d, wall = a.design, a.mesh
-        shell = model.shell_model(wall, model.element_thickness(d.values, wall.n_triangles),
-                                  "nonlinear")
-        mode = buckle(shell, n_modes=1, membrane=model.spec.membrane,
+        base = model.shell_model(wall, model.element_thickness(d.values, wall.n_triangles),
+                                 "nonlinear")
+        mode = buckle(base, n_modes=1, membrane=model.spec.membrane,
                       count_negative=False).modes[0]
-        t = float(np.min(shell.thickness))  # the thinnest wall sets the imperfection
-        shell = imperfect(replace(shell, loads=reserve * shell.loads), mode, amplitude * t)
-        res = solve(shell, geometry="nonlinear", layers=model.spec.layers,
-                    load_steps=max(model.spec.load_steps, 4), membrane=model.spec.membrane)
-        row["triangles"] = wall.n_triangles
-        # only the mass: the stresses here belong to the reserve load, not the design load
-        row.update({k: a.info.get(k) for k in outputs})
-        row["load carried"] = float(res.load_factor * reserve)
-        if res.path is not None and len(res.path):
-            row["_path"] = {"load_factor": (res.path["load_factor"] * reserve).tolist(),
-                            "max_displacement": res.path["max_displacement"].tolist()}
-        carried = row["load carried"] >= 1.0
-        row["status"] = "ok" if carried else f"failed: {res.message}"
     except (DesignError, np.linalg.LinAlgError, ValueError) as exc:
-        row.update(triangles=model.base_mesh.n_triangles, status=f"failed: {exc}")
-    row["analysis seconds"] = time.perf_counter() - t0
-    return row
+        seconds = time.perf_counter() - t0
+        return [{**row_for(s), "triangles": model.base_mesh.n_triangles,
+                 "status": f"failed: {exc}", "analysis seconds": seconds} for s in signs]
+    t = float(np.min(base.thickness))  # the thinnest wall sets the imperfection
+    shared = (time.perf_counter() - t0) / len(signs)  # the mode's cost, split between the rows
+    rows = []
+    for sign in signs:
+        t0 = time.perf_counter()
+        row = row_for(sign)
+        try:
+            shell = imperfect(replace(base, loads=reserve * base.loads), mode,
+                              sign * amplitude * t)
+            res = solve(shell, geometry="nonlinear", layers=model.spec.layers,
+                        load_steps=max(model.spec.load_steps, 4), membrane=model.spec.membrane)
+            row["triangles"] = wall.n_triangles
+            # only the mass: the stresses here belong to the reserve load, not the design load
+            row.update({k: a.info.get(k) for k in outputs})
+            row["load carried"] = float(res.load_factor * reserve)
+            if res.path is not None and len(res.path):
+                row["_path"] = {"load_factor": (res.path["load_factor"] * reserve).tolist(),
+                                "max_displacement": res.path["max_displacement"].tolist()}
+            carried = row["load carried"] >= 1.0
+            row["status"] = "ok" if carried else f"failed: {res.message}"
+        except (DesignError, np.linalg.LinAlgError, ValueError) as exc:
+            row.update(triangles=wall.n_triangles, status=f"failed: {exc}")
+        row["analysis seconds"] = shared + time.perf_counter() - t0
+        rows.append(row)
+    return rows
 
 
 def certify(model, x, *, factors=(1, 2, 4), backends=("native", "calculix"),
@@ -184,7 +211,7 @@ def certify(model, x, *, factors=(1, 2, 4), backends=("native", "calculix"),
                 native = row if backend == "native" else native
                 rows.append(row)
         if imperfection is not None and "native" in backends:
-            rows.append(_imperfect_row(m, x, _label(f), outputs, imperfection, reserve))
+            rows += _imperfect_rows(m, x, _label(f), outputs, imperfection, reserve)
     paths = {f"{r['mesh']}, {r['analysis']}": r.pop("_path") for r in rows if "_path" in r}
     table = pd.DataFrame(rows)
     return Certificate(table, _checks(table, outputs, factors, backends, mesh_tol, backend_tol),
@@ -252,7 +279,8 @@ def _checks(table, outputs, factors, backends, mesh_tol, backend_tol) -> list[di
         imp = table[table["load carried"].notna()]
         if len(imp):
             low = float(imp["load carried"].min())
-            checks.append({"check": f"the imperfect wall ({imp['analysis'].iloc[0]}) carries "
+            kinds = " and ".join(dict.fromkeys(imp["analysis"]))
+            checks.append({"check": f"the imperfect wall ({kinds}) carries "
                                     f"the design load: lowest load factor reached {low:.3g} "
                                     f"(loaded to {RESERVE:g})",
                            "passed": low >= 1.0})

@@ -80,7 +80,8 @@ def _optimisation(doc, st, runs, ev, iters, opt_runs, study_tol, renders):
                  "Analyses: linear (small displacements, the study's material, with the linear "
                  "buckling factor), nonlinear (large rotations with J2 plasticity, the paper's "
                  "analysis) and imperfect (the nonlinear analysis with the first buckling mode "
-                 "added as a geometric imperfection, loaded beyond the design load; "
+                 "added as a geometric imperfection, with both signs, loaded beyond the design "
+                 "load; "
                  "'load carried' is the largest load factor it reached). '-': not computed "
                  "by that analysis.",
                  note=not cert["passed"])

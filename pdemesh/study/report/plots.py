@@ -158,5 +158,5 @@ def load_paths(doc: Document, paths: dict) -> None:
            title="load paths of the imperfect nonlinear analyses")
     _legend(ax)
     doc.figure(fig, "Load paths of the certificate's imperfect nonlinear analyses (first "
-               "buckling mode as imperfection): a path that stops below 1 did not carry the "
-               "design load", "load-paths", "fig-load-paths")
+               "buckling mode as imperfection, + and - its sign): a path that stops below 1 "
+               "did not carry the design load", "load-paths", "fig-load-paths")
