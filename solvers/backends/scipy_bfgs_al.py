@@ -28,9 +28,11 @@ no bound is finite and ``inner="BFGS"``):
   z = 0, so the outer iterate is reused exactly (no re-evaluation).
 - an inner solve that ends on a side of a step-back box returns at once (the driver enlarges
   the box) instead of updating multipliers and penalty there.
-- stop when violation and complementarity |min(-c, mu)|_inf <= feas_tol / 10 and the relative
-  projected Lagrangian gradient with the updated multipliers <= kkt_tol / 10 (feasibility alone
-  never stops it).
+- stop when violation and complementarity |min(-c, mu)|_inf <= feas_tol and the relative
+  projected Lagrangian gradient with the updated multipliers <= kkt_tol: the kit's own
+  convergence test (``solvers/kkt.py``), nothing tighter (feasibility alone never stops it).
+  A tenth of both, as before, cost the container study a quarter of its evaluations in
+  polishing a point that had already converged.
 """
 
 from __future__ import annotations
@@ -62,8 +64,8 @@ def solve(session: Session, *, inner: str = "L-BFGS-B", max_outer: int = 40,
           "omega": 1e-1, "outer": 0, "step": None, "s0": None,
           "we": np.ones(pb.n_eq), "wi": np.ones(pb.n_ineq)}
     constrained = pb.n_eq + pb.n_ineq > 0
-    feas_target = 0.1 * session.feas_tol
-    kkt_target = 0.1 * session.kkt_tol
+    feas_target = session.feas_tol  # the kit's own convergence test, nothing tighter
+    kkt_target = session.kkt_tol
 
     def scaled(x):
         """(record, g, h, c, Je, Ji) with the constraints and their Jacobians scaled."""
