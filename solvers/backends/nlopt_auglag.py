@@ -31,6 +31,7 @@ from __future__ import annotations
 import nlopt
 import numpy as np
 
+from ..scaling import SCALINGS, gradient_weights
 from ..session import Outcome, Session
 from ..stepback import run_guarded
 
@@ -72,7 +73,7 @@ def solve(session: Session, *, local: str = "LD_LBFGS", variant: str | None = No
         raise ValueError(f"variant must be 'AUGLAG' or 'AUGLAG_EQ', got {variant!r}")
     if variant == "AUGLAG_EQ" and local != "LD_SLSQP" and pb.n_ineq:
         raise ValueError("AUGLAG_EQ with inequalities needs local='LD_SLSQP'")
-    if scaling not in ("gradient", "none"):
+    if scaling not in SCALINGS:
         raise ValueError(f"scaling must be 'gradient' or 'none', got {scaling!r}")
     ctol = 0.1 * session.feas_tol
     weights = {"eq": np.ones(pb.n_eq), "ineq": np.ones(pb.n_ineq), "set": False}
@@ -82,10 +83,7 @@ def solve(session: Session, *, local: str = "LD_LBFGS", variant: str | None = No
         if weights["set"] or scaling == "none":
             return
         _, g, Je, Ji = session.derivatives(x)
-        gref = max(float(np.max(np.abs(g), initial=0.0)), 1e-8)
-        for key, J in (("eq", Je), ("ineq", Ji)):
-            jmax = np.max(np.abs(J), axis=1, initial=0.0)
-            weights[key] = np.where(jmax > gref, gref / np.maximum(jmax, 1e-300), 1.0)
+        weights["eq"], weights["ineq"] = gradient_weights(g, Je, Ji, scaling)
         weights["set"] = True
 
     def attempt(x, lo, hi):

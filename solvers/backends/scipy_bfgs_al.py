@@ -41,6 +41,7 @@ import numpy as np
 from scipy.optimize import Bounds, minimize
 
 from ..kkt import kkt_residual
+from ..scaling import SCALINGS, gradient_weights
 from ..session import Outcome, Session
 from ..stepback import run_guarded
 
@@ -57,7 +58,7 @@ def solve(session: Session, *, inner: str = "L-BFGS-B", max_outer: int = 40,
           reduction: float = 0.25, rho_max: float = 1e12, first_step: float = 0.1,
           ls_multipliers: bool = True, inner_ftol: float = 1e-15, maxls: int = 20,
           scaling: str = "gradient", max_failures: int = 20) -> Outcome:
-    if scaling not in ("gradient", "none"):
+    if scaling not in SCALINGS:
         raise ValueError(f"scaling must be 'gradient' or 'none', got {scaling!r}")
     pb = session.problem
     st = {"lam": np.zeros(pb.n_eq), "mu": np.zeros(pb.n_ineq), "rho": rho0, "V": np.inf,
@@ -83,11 +84,7 @@ def solve(session: Session, *, inner: str = "L-BFGS-B", max_outer: int = 40,
 
     def initialise(x):
         rec, g, Je, Ji = session.derivatives(x)
-        if scaling == "gradient":
-            gref = max(float(np.max(np.abs(g), initial=0.0)), 1e-8)
-            for w, J in ((st["we"], Je), (st["wi"], Ji)):
-                jmax = np.max(np.abs(J), axis=1, initial=0.0)
-                w[:] = np.where(jmax > gref, gref / np.maximum(jmax, 1e-300), 1.0)
+        st["we"], st["wi"] = gradient_weights(g, Je, Ji, scaling)
         if st["rho"] is None:
             he, ci = st["we"] * rec.eq, st["wi"] * rec.ineq
             c2 = float(he @ he + np.maximum(ci, 0) @ np.maximum(ci, 0))
