@@ -4,6 +4,7 @@ import json
 import subprocess
 import sys
 
+import numpy as np
 import pytest
 
 CLI = [sys.executable, "-m", "pdemesh.cli"]
@@ -90,3 +91,14 @@ def test_import_from_the_folder_that_holds_the_clone(tmp_path):
     r = subprocess.run([sys.executable, "-c", "import pdemesh; print(pdemesh.PDESurface)"],
                        cwd=tmp_path, capture_output=True, text=True, timeout=120)
     assert r.returncode == 0 and "PDESurface" in r.stdout, r.stderr
+
+
+def test_json_output_takes_numpy_values():
+    """Every --json writer goes through one function: numpy scalars (a numpy bool in a
+    certificate's checks broke `pdemesh run --json` after the certificate) and arrays become
+    Python values, NaN and inf become null."""
+    from pdemesh.cli.jsonout import dumps
+
+    out = json.loads(dumps({"passed": np.bool_(True), "value": np.float64(np.nan),
+                            "x": np.arange(2), "pair": (np.int64(2), np.inf)}))
+    assert out == {"passed": True, "value": None, "x": [0, 1], "pair": [2, None]}

@@ -5,11 +5,11 @@ The work is done by :mod:`pdemesh.study.api`; this module parses arguments and p
 
 from __future__ import annotations
 
-import json
 import math
 import sys
 from pathlib import Path
 
+from pdemesh.cli.jsonout import dumps
 from pdemesh.errors import InputError
 
 DESCRIPTIONS = {
@@ -58,19 +58,9 @@ def register(subparsers) -> None:
     p.set_defaults(func=cmd_report)
 
 
-def _clean(v):
-    if isinstance(v, float) and not math.isfinite(v):
-        return None
-    if isinstance(v, dict):
-        return {k: _clean(w) for k, w in v.items()}
-    if isinstance(v, list):
-        return [_clean(w) for w in v]
-    return v
-
-
 def _emit(args, obj) -> None:
     if args.json:
-        print(json.dumps(_clean(obj)))
+        print(dumps(obj))
 
 
 def _interrupted(what: str) -> int:

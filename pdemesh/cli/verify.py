@@ -7,8 +7,7 @@ and rewrites the report. Exit code 0 when every check passes, 1 when one fails.
 
 from __future__ import annotations
 
-import json
-
+from pdemesh.cli.jsonout import dumps
 from pdemesh.errors import InputError
 
 
@@ -76,7 +75,7 @@ def run(args) -> int:
         return 0
     write_report(args.folder)
     if args.json:
-        print(json.dumps(cert, default=float))
+        print(dumps(cert))
     else:
         print_certificate(cert, args.folder)
     return 0 if cert["passed"] else 1

@@ -251,7 +251,8 @@ def _backend_checks(ok, analysis, outputs, labels, backend_tol) -> list[dict]:
         diff = _rel(vals["calculix"], vals["native"])
         what = "" if analysis == "linear" else " / linear"
         out.append({"check": f"{k}{what}: CalculiX against native ({m}, {analysis})",
-                    "value": diff, "limit": backend_tol, "passed": diff < backend_tol})
+                    "value": float(diff), "limit": backend_tol,
+                    "passed": bool(diff < backend_tol)})
     return out
 
 
@@ -272,7 +273,8 @@ def _checks(table, outputs, factors, backends, mesh_tol, backend_tol) -> list[di
                 change = _rel(coarse[k], fine[k])
                 checks.append({"check": f"{k}: change {labels[-2]} -> {labels[-1]} (native, "
                                         f"{analysis})",
-                               "value": change, "limit": mesh_tol, "passed": change < mesh_tol})
+                               "value": float(change), "limit": mesh_tol,
+                               "passed": bool(change < mesh_tol)})
         if "calculix" in backends and "native" in backends:
             checks += _backend_checks(ok, analysis, outputs, labels, backend_tol)
     if "load carried" in table:
