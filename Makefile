@@ -18,8 +18,10 @@ study: $(STAMP)
 	$(VENV)/bin/pdemesh run studies/container.toml
 	@echo "report: results/container/report.html"
 
+# two pytest workers (this machine has two cores); a module's tests stay on one worker, so
+# its module-scoped fixtures (a solved optimum, a CalculiX run) are built once
 test: $(STAMP)
-	$(PY) -m pytest -q
+	$(PY) -m pytest -q -n 2 --dist loadscope
 
 bench: $(STAMP)
 	$(PY) -m benchmarks
