@@ -31,8 +31,8 @@ no bound is finite and ``inner="BFGS"``):
 - stop when violation and complementarity |min(-c, mu)|_inf <= feas_tol and the relative
   projected Lagrangian gradient with the updated multipliers <= kkt_tol: the kit's own
   convergence test (``solvers/kkt.py``), nothing tighter (feasibility alone never stops it).
-  A tenth of both, as before, cost the container study a quarter of its evaluations in
-  polishing a point that had already converged.
+  With a tenth of both, as before, the light container study spent its last 231 of 826
+  evaluations after its iterates were feasible at the optimum's mass.
 """
 
 from __future__ import annotations
