@@ -6,11 +6,9 @@ the value it constrains next to its limit, and the whole-wall maxima separately,
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
-import numpy as np
-
+from pdemesh.cli.jsonout import dumps
 from pdemesh.cli.options import add_key_values, key_values, positive_int
 from pdemesh.container.config import SHELL_BACKENDS
 from pdemesh.errors import DesignError, InputError
@@ -31,10 +29,6 @@ def register(sub) -> None:
     p.add_argument("--no-render", action="store_true", help="skip the PNG render")
     p.add_argument("--json", action="store_true", help="print the outputs as one JSON object")
     p.set_defaults(func=run)
-
-
-def _plain(v):
-    return float(v) if isinstance(v, np.floating) else int(v) if isinstance(v, np.integer) else v
 
 
 def run(args) -> int:
@@ -62,7 +56,7 @@ def run(args) -> int:
         summary.update(status=Status.FAILED.value, reason=str(exc), **exc.info)
     if an is not None:
         f, eq, ineq = schema.evaluate(an.info, model.reference)
-        summary.update({k: _plain(v) for k, v in an.info.items()})
+        summary.update(an.info)
         summary["constraints"] = constraint_rows(schema, an.info, eq, ineq, {}, 1e-6)
         prepare_folder(out)
         from pdemesh.shell.vtk import write_vtu
@@ -80,7 +74,7 @@ def run(args) -> int:
             render_png(poly, "max shear [MPa]", "max shear [MPa]", path=png, cmap="inferno")
             summary["png"] = str(png)
     if args.json:
-        print(json.dumps(summary))
+        print(dumps(summary))
     else:
         print_summary(summary, schema)
     return 0 if summary["status"] == Status.OK else 1

@@ -8,9 +8,9 @@ optimisation, the point count for a sweep).
 
 from __future__ import annotations
 
-import json
 import time
 
+from pdemesh.cli.jsonout import dumps
 from pdemesh.errors import InputError
 
 
@@ -26,8 +26,6 @@ def register(sub) -> None:
 
 
 def run(args) -> int:
-    import numpy as np
-
     import solvers
     from pdemesh.models import get_model
     from pdemesh.study.spec import load
@@ -55,11 +53,10 @@ def run(args) -> int:
         "estimated_seconds": n * rec.seconds / max(1, workers),
         "estimate_is_upper_bound": spec.kind != "sweep",
         "f": rec.f, "max_violation": rec.max_violation,
-        "outputs": {k: (float(v) if isinstance(v, float | np.floating) else v)
-                    for k, v in rec.info.items()},
+        "outputs": dict(rec.info),
     }
     if args.json:
-        print(json.dumps(out))
+        print(dumps(out))
         return 0
     print(f"{spec.source}: valid {spec.kind} study of a {spec.model.type} model, "
           f"writes to {spec.out}")

@@ -2,10 +2,10 @@
 
 from __future__ import annotations
 
-import json
 import time
 from pathlib import Path
 
+from pdemesh.cli.jsonout import dumps
 from pdemesh.cli.options import positive_int
 from pdemesh.errors import InputError
 from pdemesh.geometry import LAYOUTS, build_design, parse_geometry
@@ -115,7 +115,7 @@ def run(args) -> int:
         "vtu": str(vtu), "png": str(png) if png else None,
     }
     if args.json:
-        print(json.dumps(summary))
+        print(dumps(summary))
     else:
         print_summary(summary)
     return 0

@@ -58,14 +58,14 @@ def xkey(x) -> str:
     return key_of(np.asarray(x, dtype=np.float64)).hex()
 
 
-def _plain(v):
-    """JSON-ready Python value."""
+def plain(v):
+    """JSON-ready Python value (numpy scalars and arrays as Python values)."""
     if isinstance(v, dict):
-        return {str(k): _plain(w) for k, w in v.items()}
+        return {str(k): plain(w) for k, w in v.items()}
     if isinstance(v, list | tuple):
-        return [_plain(w) for w in v]
+        return [plain(w) for w in v]
     if isinstance(v, np.ndarray):
-        return _plain(v.tolist())
+        return plain(v.tolist())
     if isinstance(v, np.bool_):
         return bool(v)
     if isinstance(v, np.integer):
@@ -78,7 +78,7 @@ def _plain(v):
 
 
 def dumps(v) -> str:
-    return json.dumps(_plain(v), allow_nan=True)
+    return json.dumps(plain(v), allow_nan=True)
 
 
 class StudyLog:
