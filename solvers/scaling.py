@@ -9,15 +9,20 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["SCALINGS", "gradient_weights"]
+__all__ = ["SCALINGS", "check_scaling", "gradient_weights"]
 
 SCALINGS = ("gradient", "none")
 
 
+def check_scaling(scaling: str) -> None:
+    """A backend's ``scaling`` option: one of :data:`SCALINGS`, else ValueError."""
+    if scaling not in SCALINGS:
+        raise ValueError(f"scaling must be one of {', '.join(SCALINGS)}, got {scaling!r}")
+
+
 def gradient_weights(g, Je, Ji, scaling: str = "gradient") -> tuple[np.ndarray, np.ndarray]:
     """(w_eq, w_ineq) for objective gradient g and constraint Jacobians Je, Ji (rows)."""
-    if scaling not in SCALINGS:
-        raise ValueError(f"scaling must be 'gradient' or 'none', got {scaling!r}")
+    check_scaling(scaling)
     Je, Ji = np.atleast_2d(Je), np.atleast_2d(Ji)
     if scaling == "none":
         return np.ones(Je.shape[0]), np.ones(Ji.shape[0])

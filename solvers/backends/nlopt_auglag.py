@@ -31,7 +31,7 @@ from __future__ import annotations
 import nlopt
 import numpy as np
 
-from ..scaling import SCALINGS, gradient_weights
+from ..scaling import check_scaling, gradient_weights
 from ..session import Outcome, Session
 from ..stepback import run_guarded
 
@@ -73,18 +73,14 @@ def solve(session: Session, *, local: str = "LD_LBFGS", variant: str | None = No
         raise ValueError(f"variant must be 'AUGLAG' or 'AUGLAG_EQ', got {variant!r}")
     if variant == "AUGLAG_EQ" and local != "LD_SLSQP" and pb.n_ineq:
         raise ValueError("AUGLAG_EQ with inequalities needs local='LD_SLSQP'")
-    if scaling not in SCALINGS:
-        raise ValueError(f"scaling must be 'gradient' or 'none', got {scaling!r}")
+    check_scaling(scaling)
     ctol = 0.1 * session.feas_tol
-    weights = {"eq": np.ones(pb.n_eq), "ineq": np.ones(pb.n_ineq), "set": False}
+    weights = {}  # "eq", "ineq": set once, from the gradients at the first start point
 
     def set_weights(x):
-        """Scale the constraints once, from the gradients at the first start point."""
-        if weights["set"] or scaling == "none":
-            return
-        _, g, Je, Ji = session.derivatives(x)
-        weights["eq"], weights["ineq"] = gradient_weights(g, Je, Ji, scaling)
-        weights["set"] = True
+        if not weights:
+            _, g, Je, Ji = session.derivatives(x)
+            weights["eq"], weights["ineq"] = gradient_weights(g, Je, Ji, scaling)
 
     def attempt(x, lo, hi):
         stash: list[BaseException] = []

@@ -41,7 +41,7 @@ import numpy as np
 from scipy.optimize import Bounds, minimize
 
 from ..kkt import kkt_residual
-from ..scaling import SCALINGS, gradient_weights
+from ..scaling import check_scaling, gradient_weights
 from ..session import Outcome, Session
 from ..stepback import run_guarded
 
@@ -58,8 +58,7 @@ def solve(session: Session, *, inner: str = "L-BFGS-B", max_outer: int = 40,
           reduction: float = 0.25, rho_max: float = 1e12, first_step: float = 0.1,
           ls_multipliers: bool = True, inner_ftol: float = 1e-15, maxls: int = 20,
           scaling: str = "gradient", max_failures: int = 20) -> Outcome:
-    if scaling not in SCALINGS:
-        raise ValueError(f"scaling must be 'gradient' or 'none', got {scaling!r}")
+    check_scaling(scaling)
     pb = session.problem
     st = {"lam": np.zeros(pb.n_eq), "mu": np.zeros(pb.n_ineq), "rho": rho0, "V": np.inf,
           "omega": 1e-1, "outer": 0, "step": None, "s0": None,
