@@ -1,9 +1,12 @@
-"""Membranes of the native shell: Allman vs OPT (Felippa 2003) vs CalculiX S6.
+"""Membranes of the native shell: Allman vs OPT (Felippa 2003) vs CalculiX S6, and DKMT.
 
 Tables (``python -m benchmarks shell_membrane``):
 
 1. Scordelis-Lo roof (``verification.scordelis_lo(n)``), n = 4 ... 48: ratio to 0.3024 and
-   seconds (meshing + solve, median of repeats) per membrane and for CalculiX S6.
+   seconds (meshing + solve, median of repeats) per membrane (DKT bending), for OPT with the
+   shear-flexible DKMT bending ("opt+dkmt") and for CalculiX S6.
+1b. Scordelis-Lo on fine meshes (n = 48 ... 256): the Kirchhoff (DKT) and Reissner-Mindlin
+   (DKMT) limits of the facet shell, one run per mesh.
 2. Time to reach 1 % and 0.5 % error on Scordelis-Lo over a finer ladder of n: the first n
    whose error is below the threshold and the first n from which it stays below (over the
    ladder); against 0.3024 and against each model's own converged value (h^2 Richardson
@@ -31,6 +34,7 @@ from pdemesh.shell.native import GAUSS_W, LayeredSection, ShellElements
 from pdemesh.shell.solve import solve
 
 MEMBRANES = ("allman", "opt")
+VARIANTS = MEMBRANES + ("opt+dkmt",)  # membrane[+bending]; the bending defaults to DKT
 TABLE_N = (4, 8, 16, 24, 32, 48)
 LADDER_N = (2, 3, 4, 5, 6, 8, 10, 12, 14, 16, 20, 24, 28, 32, 40, 48)
 REF = 0.3024
@@ -40,7 +44,13 @@ def _has_ccx() -> bool:
     return shutil.which("ccx") is not None
 
 
-def _scordelis(n: int, backend: str):
+def _options(variant: str) -> dict:
+    """solve() keywords of a variant "membrane" or "membrane+bending"."""
+    mem, _, bending = variant.partition("+")
+    return {"membrane": mem, "bending": bending or "dkt"}
+
+
+def _scordelis(n: int, backend: str, repeats: int | None = None):
     """(ratio to 0.3024, median seconds of meshing + solving) of the roof with n x n cells."""
     mem = None if backend == "calculix" else backend
 
@@ -49,7 +59,7 @@ def _scordelis(n: int, backend: str):
         if mem is None:
             r = solve(b.model, backend="calculix")
         else:
-            r = solve(b.model, membrane=mem)
+            r = solve(b.model, **_options(mem))
         return b.ratio(r)
 
     big = n >= 32
@@ -57,12 +67,29 @@ def _scordelis(n: int, backend: str):
         reps = 1 if n >= 40 else (2 if big else 3)
     else:
         reps = 3 if big else 7
-    t, _, ratio = measure(run, repeats=reps, warmup=0 if mem is None else 1, memory=False)
+    if repeats is not None:
+        reps = repeats
+    t, _, ratio = measure(run, repeats=reps, warmup=0 if mem is None or repeats else 1,
+                          memory=False)
     return ratio, t
 
 
 def _backends():
-    return MEMBRANES + (("calculix",) if _has_ccx() else ())
+    return VARIANTS + (("calculix",) if _has_ccx() else ())
+
+
+def shear_table(ns=(48, 96, 192, 256)) -> list[dict]:
+    """Scordelis-Lo on fine meshes, OPT membrane with DKT and DKMT bending (one run each)."""
+    rows = []
+    for n in ns:
+        row = {"n": n, "triangles": 2 * n * n}
+        for be in ("opt", "opt+dkmt"):
+            ratio, t = _scordelis(n, be, repeats=1)
+            name = be.partition("+")[2] or "dkt"
+            row[f"{name} ratio"] = ratio
+            row[f"{name} s"] = t
+        rows.append(row)
+    return rows
 
 
 def scordelis_table(ns=TABLE_N) -> list[dict]:
@@ -219,6 +246,10 @@ def main() -> None:
     print_table(
         "Scordelis-Lo roof: ratio to 0.3024 and seconds (meshing + solve, medians)",
         scordelis_table((4, 8, 16) if quick else TABLE_N),
+    )
+    print_table(
+        "Scordelis-Lo on fine meshes: Kirchhoff (DKT) and Reissner-Mindlin (DKMT) facets, OPT",
+        shear_table((16, 32) if quick else (48, 96, 192, 256)),
     )
     print_table(
         "Scordelis-Lo: meshes and seconds to reach 1 % and 0.5 % error",

@@ -35,7 +35,7 @@ INTERIOR = np.arange(4, 8)
 ROT = Rotation.from_euler("xyz", [0.3, -0.5, 0.8]).as_matrix()  # patch tilted in space
 
 
-def _patch():
+def _patch(thickness=0.001):
     tri = Delaunay(XY).simplices
     p = XY[tri]
     cr = (p[:, 1, 0] - p[:, 0, 0]) * (p[:, 2, 1] - p[:, 0, 1]) - (p[:, 1, 1] - p[:, 0, 1]) * (
@@ -43,12 +43,12 @@ def _patch():
     )
     tri[cr < 0] = tri[cr < 0][:, [0, 2, 1]]
     nodes = np.column_stack([XY, np.zeros(len(XY))]) @ ROT.T
-    return ShellModel(nodes, tri, 0.001, Material(E=1e6, nu=0.25))
+    return ShellModel(nodes, tri, thickness, Material(E=1e6, nu=0.25))
 
 
-def _solve_prescribed(model, u_presc):
+def _solve_prescribed(model, u_presc, bending="dkt"):
     """Solve with every dof of the boundary nodes prescribed to u_presc (n, 6) values."""
-    el = ShellElements(model)
+    el = ShellElements(model, bending=bending)
     K = el.stiffness(elastic_section(model.material, el.t))
     ndof = 6 * model.n_nodes
     full = Assembler(el.dofs, np.arange(ndof), ndof).full(K)
@@ -92,8 +92,11 @@ def test_membrane_patch_constant_strain_exact():
     np.testing.assert_allclose(e[..., 3:], 0, atol=1e-9)
 
 
-def test_bending_patch_constant_curvature_exact():
-    model = _patch()
+# DKMT (shear-flexible) as well, also on a patch as thick as its elements (t / h ~ 0.5): a
+# constant curvature has no shear force, so the shear must vanish and the patch stay exact
+@pytest.mark.parametrize("bending, thickness", [("dkt", 0.001), ("dkmt", 0.001), ("dkmt", 0.05)])
+def test_bending_patch_constant_curvature_exact(bending, thickness):
+    model = _patch(thickness)
     x, y = XY[:, 0], XY[:, 1]
     a, b, c = 2e-3, -1e-3, 3e-3  # w = (a x^2 + 2 b x y + c y^2) / 2
     loc = np.zeros((8, 6))
@@ -101,9 +104,12 @@ def test_bending_patch_constant_curvature_exact():
     loc[:, 3] = b * x + c * y  # rx = w,y
     loc[:, 4] = -(a * x + b * y)  # ry = -w,x
     exact = _to_global(loc)
-    u, el = _solve_prescribed(model, exact)
+    u, el = _solve_prescribed(model, exact, bending)
     np.testing.assert_allclose(u, exact, atol=1e-12)
     e = el.strains(u.ravel())
+    if el.shear is not None:
+        np.testing.assert_allclose(np.einsum("mgij,mj->mgi", el.shear, u.ravel()[el.dofs]), 0,
+                                   atol=1e-12)
     # kappa = (bx,x, by,y, bx,y + by,x) with beta = -grad w: kappa = -(w,xx, w,yy, 2 w,xy)
     want = _local_tensor(el, -a, -c, -2 * b)[:, None, :]
     np.testing.assert_allclose(e[..., 3:], np.broadcast_to(want, e[..., 3:].shape), atol=1e-10)

@@ -52,7 +52,9 @@ def solve(
                  ``thickness_rule`` ("corrected": layer mid-plane points with weights making
                  the elastic stiffness and the fully plastic moment exact; "midpoint": plain
                  equal-layer midpoint rule), ``membrane`` (a key of
-                 ``native.element.MEMBRANES``, default "allman"); with path="arc-length"
+                 ``native.element.MEMBRANES``, default "allman"), ``bending`` ("dkt",
+                 Kirchhoff, the default; "dkmt", with transverse shear: docs/theory.md,
+                 "Transverse shear: the DKMT option"); with path="arc-length"
                  also ``max_steps`` (budget of increments, default 200),
                  ``desired_iterations`` (5), ``max_arc`` (largest arc over the first, 10),
                  ``psi`` (load weight of the constraint, 0: cylindrical), ``plateau`` and

@@ -7,7 +7,8 @@ frames      element frames R, local 2D coordinates, area; edge numbering, in-pla
 tri6        the 6-node quadratic field shared by the membrane and the bending operators
 membrane    Allman membrane (+ drilling penalty); a further membrane goes beside it
 membrane_opt  the optimal ANDES membrane OPT (Felippa 2003), ``membrane="opt"``
-bending     DKT bending
+bending     DKT bending (Kirchhoff)
+bending_dkmt  DKMT bending with transverse shear (Reissner-Mindlin), ``bending="dkmt"``
 element     ShellElements: operators on global dofs (default) and element-frame dofs
 plasticity  plane-stress elasticity and the J2 return map with its consistent tangent
 section     through-thickness integration (LayeredSection, layer_rule, elastic_section)
@@ -38,7 +39,14 @@ import types
 
 from . import linsolve as _linsolve
 from .assembly import Assembler
-from .element import BENDING_LOCAL, MEMBRANE_LOCAL, MEMBRANES, ElementOperator, ShellElements
+from .element import (
+    BENDING_LOCAL,
+    BENDINGS,
+    MEMBRANE_LOCAL,
+    MEMBRANES,
+    ElementOperator,
+    ShellElements,
+)
 from .frames import EDGES, GAUSS_L, GAUSS_W, element_frames
 from .linearpath import LinearShellProblem, solve_arc_length
 from .linsolve import (
@@ -59,6 +67,7 @@ from .static import newton, solve_native
 __all__ = [
     "Assembler",
     "BENDING_LOCAL",
+    "BENDINGS",
     "DRILL_PENALTY",
     "EDGES",
     "ElementOperator",

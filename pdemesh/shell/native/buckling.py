@@ -159,6 +159,7 @@ def _buckle(
     ncv: int | None = None,
     count_negative: bool = True,
     membrane: str = "allman",
+    bending: str = "dkt",
 ) -> BucklingResult:
     """Lowest ``n_modes`` positive buckling factors of ``model.loads`` (``-model.loads`` with
     ``reverse``); see :func:`pdemesh.shell.buckling.buckle`.
@@ -173,7 +174,7 @@ def _buckle(
     if sigma is not None and not sigma > 0:
         raise ValueError(f"sigma must be > 0, got {sigma}")
     n_modes = int(n_modes)
-    st = _PreBuckling(model, membrane, reverse)
+    st = _PreBuckling(model, membrane, reverse, bending)
     # the linear pre-buckling solve (assembly, factorisation, solve, geometric stiffness)
     info: dict = {"n_free": len(st.free), "seconds_prebuckling": time.perf_counter() - t0}
     F, K, Uk, N, pre, free = st.F, st.K, st.Uk, st.N, st.pre, st.free
@@ -288,8 +289,8 @@ class _PreBuckling:
     """The linear pre-buckling state of a model: element operators, the factorisation of the
     free-dof stiffness K (kept for the eigensolver), displacements, result, membrane forces."""
 
-    def __init__(self, model: ShellModel, membrane: str, reverse: bool):
-        self.el = el = ShellElements(model, membrane)
+    def __init__(self, model: ShellModel, membrane: str, reverse: bool, bending: str = "dkt"):
+        self.el = el = ShellElements(model, membrane, bending)
         self.ndof = ndof = DOF_PER_NODE * model.n_nodes
         free_mask = np.ones(ndof, dtype=bool)
         free_mask[model.fixed_dofs()] = False
@@ -328,7 +329,8 @@ class _PreBuckling:
         return Ug, -_symmetric(Ug)
 
 
-def rayleigh_ritz(model: ShellModel, modes: np.ndarray, *, membrane: str = "allman"):
+def rayleigh_ritz(model: ShellModel, modes: np.ndarray, *, membrane: str = "allman",
+                  bending: str = "dkt"):
     """Buckling factors of ``model`` in the span of given modes (k, n, 6), and the linear
     pre-buckling result: (load_factors ascending positive, ShellResult).
 
@@ -337,7 +339,7 @@ def rayleigh_ritz(model: ShellModel, modes: np.ndarray, *, membrane: str = "allm
     the base come out with an error O(h^2) (1e-16 relative for FD steps of 1e-8) at the cost of
     the linear solve alone (docs/theory.md, "Linear buckling").
     """
-    st = _PreBuckling(model, membrane, reverse=False)
+    st = _PreBuckling(model, membrane, reverse=False, bending=bending)
     try:
         _, G = st.geometric()
     finally:

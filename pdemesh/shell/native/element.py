@@ -1,10 +1,12 @@
 """The flat-facet shell element: membrane + DKT bending, its strain operators, stiffness, forces.
 
 One job: combine a membrane operator (``membrane.allman`` by default, see ``MEMBRANES``) and
-the DKT bending operator into the generalised strain operator of every element, and from it
-the element stiffness B^T S B and internal force B^T s (+ the drilling penalty), vectorised
-over elements. Generalised strains (exx, eyy, gxy, kxx, kyy, kxy) (-, 1/m), section forces
-(Nxx, Nyy, Nxy, Mxx, Myy, Mxy) (N/m, N), integrated with the 3-point in-plane Gauss rule.
+a bending operator (DKT by default, or the shear-flexible DKMT, see ``BENDINGS``) into the
+generalised strain operator of every element, and from it the element stiffness B^T S B and
+internal force B^T s (+ the drilling penalty, + the elastic transverse shear of DKMT),
+vectorised over elements. Generalised strains (exx, eyy, gxy, kxx, kyy, kxy) (-, 1/m),
+section forces (Nxx, Nyy, Nxy, Mxx, Myy, Mxy) (N/m, N), integrated with the 3-point in-plane
+Gauss rule.
 Two sets of element dofs: global (the default, fast path: 18 dofs node-wise (ux, uy, uz, rx,
 ry, rz) along the global axes, as assembled) and local (18 dofs node-wise (u, v, w, rx, ry, rz)
 in the element frame of ``frames.element_frames``, for a corotational formulation); the
@@ -21,6 +23,7 @@ import numpy as np
 
 from ..model import DOF_PER_NODE, ShellModel
 from .bending import dkt
+from .bending_dkmt import dkmt
 from .frames import GAUSS_L, GAUSS_W, element_frames
 from .membrane import allman
 from .membrane_opt import opt
@@ -29,6 +32,8 @@ MEMBRANE_LOCAL = np.array([0, 1, 5])  # (u, v, rz) inside a node's 6 local dofs
 BENDING_LOCAL = np.array([2, 3, 4])  # (w, rx, ry)
 # membrane operators by name: (xy, area, L, nu) -> membrane.Membrane; add new membranes here
 MEMBRANES = {"allman": allman, "opt": opt}
+# bending operators: Kirchhoff (DKT, no transverse shear) or Reissner-Mindlin (DKMT)
+BENDINGS = ("dkt", "dkmt")
 
 
 @dataclass(frozen=True)
@@ -37,13 +42,18 @@ class ElementOperator:
 
     B (m, g, 6, 18) strains at the g Gauss points; drill (m, 18) drilling mismatch row and kd
     (m,) its penalty stiffness (N m / rad^2), both None without a penalty; wA (m, g) Gauss
-    weights times area (m^2). ``ue`` arguments are element dof vectors (m, 18) in the same set.
+    weights times area (m^2); shear (m, g, 2, 18) the transverse shear strains at the Gauss
+    points and ks (m,) the shear stiffness k_s G t (N/m), both None for a Kirchhoff (DKT)
+    element.
+    ``ue`` arguments are element dof vectors (m, 18) in the same set.
     """
 
     B: np.ndarray
     drill: np.ndarray | None
     kd: np.ndarray | None
     wA: np.ndarray
+    shear: np.ndarray | None = None
+    ks: np.ndarray | None = None
 
     def strains(self, ue: np.ndarray) -> np.ndarray:
         """Generalised strains (m, g, 6) from element dofs ue (m, 18)."""
@@ -61,6 +71,9 @@ class ElementOperator:
         K = np.matmul(B.reshape(m, -1, 18).transpose(0, 2, 1), SB.reshape(m, -1, 18))
         if self.drill is not None:
             K += self.kd[:, None, None] * self.drill[:, :, None] * self.drill[:, None, :]
+        if self.shear is not None:
+            Bs = self.shear
+            K += np.einsum("mgai,mg,mgaj->mij", Bs, self.wA * self.ks[:, None], Bs)
         return K
 
     def internal_force(self, s: np.ndarray, ue: np.ndarray) -> np.ndarray:
@@ -69,6 +82,9 @@ class ElementOperator:
         if self.drill is not None:
             d = self.drill
             f += self.kd[:, None] * d * np.einsum("mj,mj->m", d, ue)[:, None]
+        if self.shear is not None:
+            g = np.einsum("mgij,mj->mgi", self.shear, ue) * (self.wA * self.ks[:, None])[..., None]
+            f += np.einsum("mgij,mgi->mj", self.shear, g)
         return f
 
 
@@ -81,13 +97,18 @@ class ShellElements:
     ``local`` (an :class:`ElementOperator`, built on first use) with ``to_local`` /
     ``to_global`` / ``matrix_to_global`` to rotate element vectors and matrices. ``dofs``
     (m, 18) global dof numbers of each element, ``R`` (m, 3, 3) frames, ``xy`` local corner
-    coordinates, ``area``, ``t`` thickness per element. ``membrane``: a key of ``MEMBRANES``.
+    coordinates, ``area``, ``t`` thickness per element. ``membrane``: a key of ``MEMBRANES``;
+    ``bending``: one of ``BENDINGS``, "dkt" (Kirchhoff, the default) or "dkmt" (with transverse
+    shear, ``bending_dkmt``).
     """
 
-    def __init__(self, model: ShellModel, membrane: str = "allman"):
+    def __init__(self, model: ShellModel, membrane: str = "allman", bending: str = "dkt"):
         if membrane not in MEMBRANES:
             raise ValueError(f"unknown membrane {membrane!r}; valid: {', '.join(MEMBRANES)}")
+        if bending not in BENDINGS:
+            raise ValueError(f"unknown bending {bending!r}; valid: {', '.join(BENDINGS)}")
         self.membrane = membrane
+        self.bending = bending
         nodes, tri = model.nodes, model.triangles
         self.m = m = len(tri)
         R, xy, area = element_frames(nodes, tri)
@@ -96,8 +117,9 @@ class ShellElements:
         mat = model.material
         self._G = mat.E / (2 * (1 + mat.nu))
         self._nu = mat.nu
+        self._E = mat.E
         mem = MEMBRANES[membrane](xy, area, GAUSS_L, nu=mat.nu)
-        Bb9 = dkt(xy, area, GAUSS_L)
+        Bb9, shear9, self.ks = self._bending()
         g = len(GAUSS_W)
         # rotate to global dofs directly: local (u, v, rz) of the membrane and (w, rx, ry) of
         # the bending operator map onto global translations / rotations through R's rows
@@ -114,7 +136,22 @@ class ShellElements:
         self.drill = None if drill_local is None else self.to_global(drill_local)
         self.dofs = (DOF_PER_NODE * tri[:, :, None] + np.arange(DOF_PER_NODE)).reshape(m, 18)
         self.wA = GAUSS_W[None, :] * area[:, None]  # (m, g)
-        self.op = ElementOperator(self.B, self.drill, self.kd, self.wA)
+        self.shear = None if shear9 is None else self.to_global(self._shear_local(shear9))
+        self.op = ElementOperator(self.B, self.drill, self.kd, self.wA, self.shear, self.ks)
+
+    def _bending(self):
+        """Curvature operator (m, g, 3, 9), shear operator (m, g, 2, 9) or None, ks or None."""
+        if self.bending == "dkt":
+            return dkt(self.xy, self.area, GAUSS_L), None, None
+        op = dkmt(self.xy, self.area, self.t, self._E, self._nu, GAUSS_L)
+        return op.B, op.shear, op.ks
+
+    def _shear_local(self, shear9: np.ndarray) -> np.ndarray:
+        """Shear rows (m, g, 2, 18) on local dofs from the (m, g, 2, 9) rows on (w, rx, ry)."""
+        m, g = shear9.shape[:2]
+        sl = np.zeros((m, g, 2, 3, 6))
+        sl[..., BENDING_LOCAL] = shear9.reshape(m, g, 2, 3, 3)
+        return sl.reshape(m, g, 2, 18)
 
     def _drill(self, mem):
         """Drilling row (m, 18) in local dofs and penalty stiffness (m,), or (None, None)."""
@@ -150,9 +187,11 @@ class ShellElements:
         mem = MEMBRANES[self.membrane](self.xy, self.area, GAUSS_L, nu=self._nu)
         Bl = np.zeros((m, g, 6, 3, 6))
         Bl[:, :, :3, :, MEMBRANE_LOCAL] = mem.B.reshape(m, g, 3, 3, 3)
-        Bl[:, :, 3:, :, BENDING_LOCAL] = dkt(self.xy, self.area, GAUSS_L).reshape(m, g, 3, 3, 3)
+        Bb9, shear9, ks = self._bending()
+        Bl[:, :, 3:, :, BENDING_LOCAL] = Bb9.reshape(m, g, 3, 3, 3)
         drill, kd = self._drill(mem)
-        return ElementOperator(Bl.reshape(m, g, 6, 18), drill, kd, self.wA)
+        shear = None if shear9 is None else self._shear_local(shear9)
+        return ElementOperator(Bl.reshape(m, g, 6, 18), drill, kd, self.wA, shear, ks)
 
     def to_local(self, ve: np.ndarray) -> np.ndarray:
         """Element vectors (m, 18) from global to element-frame components (R v per 3-block)."""

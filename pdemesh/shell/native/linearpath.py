@@ -49,9 +49,9 @@ class LinearShellProblem:
     """
 
     def __init__(self, model: ShellModel, *, layers: int = 8, thickness_rule: str = "corrected",
-                 membrane: str = "allman"):
+                 membrane: str = "allman", bending: str = "dkt"):
         self.model = model
-        self.el = ShellElements(model, membrane)
+        self.el = ShellElements(model, membrane, bending)
         ndof = DOF_PER_NODE * model.n_nodes
         mask = np.ones(ndof, dtype=bool)
         mask[model.fixed_dofs()] = False
@@ -119,6 +119,7 @@ def solve_arc_length(
     raise_on_failure: bool = False,
     thickness_rule: str = "corrected",
     membrane: str = "allman",
+    bending: str = "dkt",
     max_steps: int = 200,
     track=(),
     desired_iterations: int = 5,
@@ -151,10 +152,10 @@ def solve_arc_length(
         from .nonlinear import NonlinearProblem
 
         problem = NonlinearProblem(model, layers=layers, thickness_rule=thickness_rule,
-                                   membrane=membrane)
+                                   membrane=membrane, bending=bending)
     elif geometry == "linear":
         problem = LinearShellProblem(model, layers=layers, thickness_rule=thickness_rule,
-                                     membrane=membrane)
+                                     membrane=membrane, bending=bending)
     else:
         raise ValueError(f"unknown geometry {geometry!r}; valid: linear, nonlinear")
     with np.errstate(over="ignore", invalid="ignore", divide="ignore"):

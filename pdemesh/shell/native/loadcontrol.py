@@ -198,13 +198,14 @@ def solve_nonlinear(
     raise_on_failure: bool = False,
     thickness_rule: str = "corrected",
     membrane: str = "allman",
+    bending: str = "dkt",
     track=(),
 ) -> ShellResult:
     """Geometrically nonlinear native solve by load control; see ``pdemesh.shell.solve``."""
     t0 = time.perf_counter()
     track = lpath.check_track(track, model.n_nodes)
     problem = NonlinearProblem(
-        model, layers=layers, thickness_rule=thickness_rule, membrane=membrane
+        model, layers=layers, thickness_rule=thickness_rule, membrane=membrane, bending=bending
     )
     lp = load_control(
         problem,

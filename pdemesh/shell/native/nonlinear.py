@@ -123,9 +123,10 @@ class NonlinearProblem:
         layers: int = 8,
         thickness_rule: str = "corrected",
         membrane: str = "allman",
+    bending: str = "dkt",
     ):
         self.model = model
-        self.el = el = ShellElements(model, membrane)
+        self.el = el = ShellElements(model, membrane, bending)
         self.local = el.local
         n = model.n_nodes
         self.ndof = ndof = DOF_PER_NODE * n

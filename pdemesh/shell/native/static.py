@@ -83,11 +83,13 @@ def solve_native(
     raise_on_failure: bool = False,
     thickness_rule: str = "corrected",
     membrane: str = "allman",
+    bending: str = "dkt",
     track=(),
 ):
     """Native solve; see :func:`pdemesh.shell.solve.solve` for the arguments and result.
 
-    ``membrane``: the membrane operator, a key of ``element.MEMBRANES`` ("allman").
+    ``membrane``: the membrane operator, a key of ``element.MEMBRANES`` ("allman");
+    ``bending``: one of ``element.BENDINGS`` ("dkt").
     ``track``: (node, dof) pairs whose values the result's ``path`` records per increment.
     """
     t0 = time.perf_counter()
@@ -95,7 +97,7 @@ def solve_native(
         raise ValueError(f"load_steps must be >= 1, got {load_steps}")
     track = lpath.check_track(track, model.n_nodes)
     rows = []
-    el = ShellElements(model, membrane)
+    el = ShellElements(model, membrane, bending)
     n = model.n_nodes
     ndof = DOF_PER_NODE * n
     fixed = model.fixed_dofs()

@@ -1,0 +1,165 @@
+"""The shear-flexible DKMT bending option (``bending="dkmt"``) against closed forms and DKT.
+
+References: the Navier series of a simply supported Reissner-Mindlin plate, the Timoshenko
+cantilever, the thin limit (DKT), patch and rigid-body tests, the corotational tangent, and
+the Scordelis-Lo roof (docs/theory.md, "Transverse shear: the DKMT option").
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from pdemesh.shell import Material, ShellModel, buckle, solve
+from pdemesh.shell import verification_nonlinear as VN
+from pdemesh.shell.native import ShellElements, elastic_section
+from pdemesh.shell.native.bending_dkmt import SHEAR_CORRECTION
+from pdemesh.shell.native.nonlinear import NonlinearProblem, State
+from pdemesh.shell.native.rotations import expm, qmul, quat
+from pdemesh.shell.verification import cantilever_strip, scordelis_lo, surface_load
+from pdemesh.shell.verification_buckling import _fix, _flat, column
+
+
+def navier_centre(a, t, E, nu, q, terms=199):
+    """Centre deflection of a simply supported square plate (side a) under uniform q (Navier
+    double sine series): (Kirchhoff, Reissner-Mindlin with k_s = 5/6, hard support)."""
+    D = E * t**3 / (12 * (1 - nu**2))
+    G = E / (2 * (1 + nu))
+    m = np.arange(1, terms + 1, 2)
+    M, N = np.meshgrid(m, m, indexing="ij")
+    qmn = 16 * q / (np.pi**2 * M * N)
+    al2 = (M * np.pi / a) ** 2 + (N * np.pi / a) ** 2
+    sign = np.sin(M * np.pi / 2) * np.sin(N * np.pi / 2)
+    wk = np.sum(qmn * sign / (D * al2**2))
+    return wk, wk + np.sum(qmn * sign / (SHEAR_CORRECTION * G * t * al2))
+
+
+def ss_plate(n, t, E=1e9, nu=0.3, q=1.0, a=1.0):
+    """Square plate, hard simple support on all edges (w and the tangential rotation held)."""
+    nodes, ids, tri = _flat(n, n, a, a)
+    ex = np.concatenate([ids[0], ids[-1]])
+    ey = np.concatenate([ids[:, 0], ids[:, -1]])
+    fixed = np.concatenate([_fix(ex, (2, 3)), _fix(ey, (2, 4)), _fix(ids[0, :1], (0, 1)),
+                            _fix(ids[-1, :1], (1,)), _fix(ids.ravel(), (5,))])
+    model = ShellModel(nodes, tri, t, Material(E=E, nu=nu), fixed=fixed,
+                       loads=surface_load(nodes, tri, (0, 0, -q)))
+    return model, int(ids[n // 2, n // 2])
+
+
+def test_thick_plate_matches_the_mindlin_navier_solution():
+    # t / a = 0.1: the transverse shear adds 5.2 % to the Kirchhoff deflection. DKMT on 16 x 16
+    # cells is 0.35 % below the Mindlin series (the same discretisation error as DKT against
+    # the Kirchhoff series, 0.345 %); DKT misses the 5.2 %
+    wk, wm = navier_centre(1.0, 0.1, 1e9, 0.3, 1.0)
+    assert wm / wk == pytest.approx(1.0518, abs=1e-4)
+    model, c = ss_plate(16, 0.1)
+    w_dkmt = -solve(model, bending="dkmt").displacement[c, 2]
+    w_dkt = -solve(model).displacement[c, 2]
+    # 0.6 %: the measured discretisation error (0.35 %) with margin; far below the 5 % effect
+    assert w_dkmt / wm == pytest.approx(1.0, abs=6e-3)
+    assert w_dkt / wk == pytest.approx(1.0, abs=6e-3)
+    assert w_dkt / wm < 0.955
+
+
+@pytest.mark.parametrize("n_length", [10, 20])
+def test_thick_cantilever_matches_timoshenko(n_length):
+    # L = 1, b = 0.1, t = 0.25, nu = 0 under an end shear: the shear deflection P L / (k_s G A)
+    # is 3.75 % of the bending one; Timoshenko's beam is the exact Mindlin strip (nu = 0)
+    L, b, t, E = 1.0, 0.1, 0.25, 1e9
+    m = cantilever_strip(n_length, 2, length=L, width=b, thickness=t, E=E).model
+    tip = np.flatnonzero(np.isclose(m.nodes[:, 0], L))
+    share = np.full(len(tip), 1.0)
+    share[[0, -1]] = 0.5
+    loads = np.zeros_like(m.loads)
+    loads[tip, 2] = share / share.sum()
+    model = ShellModel(m.nodes, m.triangles, t, Material(E=E, nu=0.0), fixed=m.fixed,
+                       loads=loads)
+    exact = L**3 / (3 * E * b * t**3 / 12) + L / (SHEAR_CORRECTION * E / 2 * b * t)
+    w = solve(model, bending="dkmt").displacement[tip, 2].mean()
+    # 0.1 %: measured 0.9991 (10 cells) and 0.99996 (20 cells); DKT gives 0.964
+    assert w / exact == pytest.approx(1.0, abs=1e-3)
+    assert solve(model).displacement[tip, 2].mean() / exact < 0.97
+
+
+def test_thick_column_buckles_at_the_shear_corrected_euler_load():
+    # clamped strip column, L / t = 5, nu = 0: Engesser's P_E / (1 + P_E / (k_s G A)) is 1.94 %
+    # below Euler's load (Haringx's form differs from it by 0.04 %, below this test's reach)
+    E, width, t = 2.5e9, 0.05, 0.02
+    b = column(80, 8, length=0.1, width=width, thickness=t, E=E)
+    PE = b.reference
+    engesser = PE / (1 + PE / (SHEAR_CORRECTION * E / 2 * width * t))
+    lam = buckle(b.model, n_modes=1, bending="dkmt").load_factors[0]
+    # 0.2 %: measured 0.03 % on 80 x 8 cells (0.1 % on 40 x 4); DKT gives Euler's load, 2 % off
+    assert lam / engesser == pytest.approx(1.0, abs=2e-3)
+    assert buckle(b.model, n_modes=1).load_factors[0] / engesser > 1.015
+
+
+def test_thin_limit_is_dkt_and_the_difference_scales_with_t_squared():
+    diffs = []
+    for t in (1e-3, 5e-4):
+        model, _ = ss_plate(4, t)
+        S = elastic_section(model.material, np.full(len(model.triangles), t))
+        bend = (6 * np.arange(3)[:, None] + np.array([2, 3, 4])).ravel()  # (w, rx, ry), flat
+        K0 = ShellElements(model).stiffness(S)[:, bend][:, :, bend]
+        K1 = ShellElements(model, bending="dkmt").stiffness(S)[:, bend][:, :, bend]
+        diffs.append(np.abs(K1 - K0).max() / np.abs(K0).max())
+    # h = 0.25, so phi = 2 t^2 / (k_s (1 - nu) h^2) ~ 5e-5 at t = 1e-3: the bending stiffness
+    # is DKT's up to O(phi); halving t divides the difference by 4
+    assert 0 < diffs[0] < 1e-3
+    assert diffs[0] / diffs[1] == pytest.approx(4.0, rel=0.02)
+
+
+def test_unknown_bending_is_an_error():
+    model, _ = ss_plate(2, 0.01)
+    with pytest.raises(ValueError, match="unknown bending"):
+        solve(model, bending="mitc3")
+
+
+def test_element_has_six_rigid_modes_and_is_symmetric():
+    # a thick irregular shell (the pinched cup at t / h ~ 0.5): rigid motions carry no shear
+    b = VN.pinched_cup(4, 4)
+    m = b.model
+    t = 0.5 * np.sqrt(2 * np.median(ShellElements(m).area))
+    model = ShellModel(m.nodes, m.triangles, t, m.material, fixed=m.fixed, loads=m.loads)
+    el = ShellElements(model, "opt", "dkmt")
+    K = el.stiffness(elastic_section(model.material, el.t))
+    np.testing.assert_allclose(K, K.transpose(0, 2, 1), atol=1e-12 * np.abs(K).max())
+    ev = np.linalg.eigvalsh(K)
+    ev = ev / ev[:, -1:]
+    assert np.all(np.abs(ev[:, :6]) < 1e-10) and np.all(ev[:, 6:] > 1e-12)
+    # the element-frame operator (corotational path) is the same map
+    Kl = el.matrix_to_global(el.local.stiffness(elastic_section(model.material, el.t)))
+    np.testing.assert_allclose(Kl, K, rtol=0, atol=1e-12 * np.abs(K).max())
+
+
+def test_corotational_tangent_with_shear_matches_finite_differences():
+    # as tests/test_shell_nonlinear.py (elastic tangent), on a shell thick enough (t / h ~ 0.15)
+    # that the shear flexibility shows: the linear pinch deflection grows by 1.1 % against DKT
+    b = VN.pinched_cup(3, 3, material=Material(E=2.5e9, nu=0.35))
+    m = b.model
+    model = ShellModel(m.nodes, m.triangles, 3e-3, m.material, fixed=m.fixed, loads=m.loads)
+    p = NonlinearProblem(model, bending="dkmt")
+    rng = np.random.default_rng(7)
+    n = model.n_nodes
+    axis = np.array([0.3, -0.5, 0.8]) / np.linalg.norm([0.3, -0.5, 0.8])
+    s = State.rigid(model.nodes, expm(axis), rng.normal(size=(n, 3)) * 3e-4)
+    s = State(s.u, qmul(quat(rng.normal(size=(n, 3)) * 0.4), s.q), s.ref)
+    K = p.tangent(s, symmetric=False).toarray()
+    nf = p.n_free
+    rot = p.free % 6 >= 3
+    fd = np.zeros((nf, nf))
+    for j in range(nf):
+        e = np.zeros(nf)
+        e[j] = 1e-7 if rot[j] else 1e-9
+        fd[:, j] = (p.residual(p.update(s, e), 0.0) - p.residual(p.update(s, -e), 0.0)) / (2 * e[j])
+    # 1e-6: as the DKT test (truncation ~1e-14, round-off ~1e-9 relative)
+    err = np.abs(fd - K).max() / np.abs(K).max()
+    assert err < 1e-6, err  # measured 1e-9
+
+
+def test_scordelis_lo_passes_the_kirchhoff_plateau():
+    # DKT's limit is 0.9938 x 0.3024 (tests/test_shell_membrane.py); with shear the roof is
+    # more flexible, and on 96 x 96 cells DKMT gives 0.9954 (docs/theory.md table)
+    b = scordelis_lo(96)
+    r = b.ratio(solve(b.model, membrane="opt", bending="dkmt"))
+    assert 0.995 < r < 1.0
