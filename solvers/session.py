@@ -117,6 +117,19 @@ class Session:
             return self.last_good
         return self.best or self.least_violating
 
+    # ---- the kit's convergence test -------------------------------------------------------
+    def kkt(self, rec: EvaluationRecord, g, Je, Ji):
+        """First-order measures at a record with its derivatives (``kkt.kkt_residual``)."""
+        pb = self.problem
+        return kkt_residual(rec.x, rec.f, g, Je, Ji, rec.ineq, pb.lower, pb.upper,
+                            act_tol=max(self.kkt_tol, self.feas_tol))
+
+    def passes(self, rec: EvaluationRecord, kkt) -> bool:
+        """The kit's test: violation <= feas_tol, stationarity <= kkt_tol, complementarity
+        <= tol; the same test for every backend (``finish`` reports it)."""
+        return bool(rec.ok and rec.max_violation <= self.feas_tol and kkt is not None
+                    and kkt.stationarity <= self.kkt_tol and kkt.complementarity <= self.tol)
+
     # ---- result --------------------------------------------------------------------------
     def finish(self, outcome: Outcome) -> Result:
         ev, pb = self.evaluator, self.problem
@@ -142,15 +155,13 @@ class Session:
         if rec.ok:
             try:
                 _, g, Je, Ji = self.derivatives(rec.x)
-                kkt = kkt_residual(rec.x, rec.f, g, Je, Ji, rec.ineq, pb.lower, pb.upper,
-                                   act_tol=max(self.kkt_tol, self.feas_tol))
+                kkt = self.kkt(rec, g, Je, Ji)
             except Exception as exc:
                 msgs.append(f"KKT check failed ({exc})")
         viol = rec.max_violation
         stat = kkt.stationarity if kkt else np.nan
         comp = kkt.complementarity if kkt else np.nan
-        success = bool(rec.ok and viol <= self.feas_tol and kkt is not None
-                       and stat <= self.kkt_tol and comp <= self.tol)
+        success = self.passes(rec, kkt)
         verdict = "converged" if success else "not converged"
         verdict += (f": violation {viol:.2g} (tol {self.feas_tol:.2g}), stationarity {stat:.2g} "
                     f"(tol {self.kkt_tol:.2g}), complementarity {comp:.2g} (tol {self.tol:.2g})")

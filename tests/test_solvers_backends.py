@@ -109,14 +109,31 @@ def test_augmented_lagrangian_is_blind_to_constraint_scale(backend):
     See docs/theory.md, "Constraint scaling in the augmented-Lagrangian backends".
 
     HS035's inequality made 1000 times steeper has the same optimum. Scaled, both AL backends
-    find it with little more work than on the original (measured 1.36x for scipy-bfgs-al and
-    1.53x for NLopt: bound 1.6x). Unscaled, the steep penalty costs scipy-bfgs-al 4.4x the
-    evaluations and makes NLopt miss the tolerance, so the last assertion discriminates.
+    find it with less than twice the work on the original (measured 1.57x for scipy-bfgs-al,
+    296 / 188 evaluations, and 1.88x for NLopt, 240 / 128, both stopping at the kit's test:
+    bound 2x). Unscaled, the steep penalty costs scipy-bfgs-al 5.2x the evaluations and makes
+    NLopt miss the tolerance, so the last assertion (3x or a failure) discriminates.
     """
     case = hs_problem("HS035")
     plain = solvers.minimize(case.problem, backend)
     steep = solvers.minimize(_steep(case, 1e3), backend)
     assert steep.success and case.f_error(steep.fun) <= 1e-6, steep
-    assert steep.n_evaluations <= 1.6 * plain.n_evaluations
+    assert steep.n_evaluations <= 2.0 * plain.n_evaluations
     off = solvers.minimize(_steep(case, 1e3), backend, scaling="none")
-    assert off.n_evaluations > 2.0 * plain.n_evaluations or not off.success
+    assert off.n_evaluations > 3.0 * plain.n_evaluations or not off.success
+
+
+@pytest.mark.parametrize("name", ["HS035", "HS071"])
+def test_nlopt_stops_at_the_kits_convergence_test(name):
+    """NLopt's own xtol polishes far past the test every backend is judged by (HS035: 236
+    evaluations against 128 when it stops at the first point that passes, HS071 490 against
+    410); ``stop_at_test`` (the default) stops there, ``False`` lets NLopt finish."""
+    case = hs_problem(name)
+    early = solvers.minimize(case.problem, "nlopt-auglag")
+    late = solvers.minimize(case.problem, "nlopt-auglag", stop_at_test=False)
+    assert early.success and "stopped at the kit's convergence test" in early.message, early
+    assert late.success and "stopped at the kit's" not in late.message, late
+    assert early.n_evaluations < late.n_evaluations
+    # the point it stops at passes the same test finish() applies (success above) and is
+    # within the suite's objective tolerance (1e-6 relative, tests/test_hock_schittkowski)
+    assert case.f_error(early.fun) <= 1e-6 * max(1.0, abs(case.f_star))

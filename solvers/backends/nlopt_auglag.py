@@ -6,6 +6,10 @@ inequalities passed to the local optimiser: needs LD_SLSQP). The local optimiser
 stopping rules (local_xtol_rel 1e-8, local_ftol_rel 1e-10, local_maxeval 200: each subproblem
 is solved only to what FD gradients support, not to 1e-14); the outer AUGLAG stops on
 xtol_rel 1e-7 / ftol_rel 1e-10 between feasible iterates; constraint tolerances are feas_tol / 10.
+With ``stop_at_test=True`` (the default) it also stops at the first objective call with gradient
+whose point passes the kit's convergence test (violation, stationarity, complementarity: the
+test every backend is judged by, ``Session.passes``), instead of polishing on to its own xtol:
+on the default container study NLopt passed the test 20 % of its evaluations before it stopped.
 
 Constraint scaling (``scaling="gradient"``, the default; ``"none"`` switches it off): NLopt
 sees w_j c_j with w_j = min(1, |grad f|_inf / |grad c_j|_inf) at the start point, the rule of
@@ -42,6 +46,14 @@ class _OnBoxSide(Exception):
     def __init__(self, x):
         super().__init__("on a step-back box side")
         self.x = x
+
+
+class _PassedTest(Exception):
+    """Raised in the objective when its point passes the kit's convergence test."""
+
+    def __init__(self, x):
+        super().__init__("passed the kit's convergence test")
+        self.x = x
 _LOCALS = {"LD_LBFGS": nlopt.LD_LBFGS, "LD_SLSQP": nlopt.LD_SLSQP, "LN_BOBYQA": nlopt.LN_BOBYQA}
 
 
@@ -63,7 +75,7 @@ def solve(session: Session, *, local: str = "LD_LBFGS", variant: str | None = No
           local_ftol_rel: float = 1e-10, local_maxeval: int = 200,
           local_fallback: str | None = "LD_SLSQP", max_restarts: int = 10,
           box_side_calls: int = 3, scaling: str = "gradient",
-          max_failures: int = 20) -> Outcome:
+          stop_at_test: bool = True, max_failures: int = 20) -> Outcome:
     if local not in _LOCALS:
         raise ValueError(f"local must be one of {', '.join(_LOCALS)}, got {local!r}")
     pb = session.problem
@@ -107,10 +119,12 @@ def solve(session: Session, *, local: str = "LD_LBFGS", variant: str | None = No
 
         @guarded
         def objective(z, grad):
-            rec, g, _, _ = data(z, grad.size > 0)
+            rec, g, Je, Ji = data(z, grad.size > 0)
             if grad.size > 0:
                 grad[:] = g
             session.iterate(z)
+            if stop_at_test and g is not None and session.passes(rec, session.kkt(rec, g, Je, Ji)):
+                raise _PassedTest(np.array(z, dtype=float))
             slack = 1e-8 * (1.0 + np.abs(z))
             if (box_lo & (z - lo <= slack)).any() or (box_hi & (hi - z <= slack)).any():
                 on_side[0] += 1
@@ -169,6 +183,9 @@ def solve(session: Session, *, local: str = "LD_LBFGS", variant: str | None = No
                                f"NLopt {variant}/{used}: {result_name(code)}"
                                + (f" after {restart} restarts" if restart else ""), 0, code > 0)
             except Exception as exc:  # ForcedStop, RoundoffLimited, generic NLopt failure
+                if stash and isinstance(stash[0], _PassedTest):
+                    return Outcome(stash[0].x, f"NLopt {variant}/{used} stopped at the kit's "
+                                   "convergence test", 0, True)
                 if stash and isinstance(stash[0], _OnBoxSide):
                     return Outcome(stash[0].x, f"NLopt {variant}/{used} stopped on a step-back "
                                    "box side", 0, False)
