@@ -163,3 +163,14 @@ def test_scordelis_lo_passes_the_kirchhoff_plateau():
     b = scordelis_lo(96)
     r = b.ratio(solve(b.model, membrane="opt", bending="dkmt"))
     assert 0.995 < r < 1.0
+
+
+def test_elastoplastic_strip_with_shear_matches_dkt_when_thin():
+    # 0.95 Mp on a strip with t / L = 0.01: the layers yield through most of the depth; the
+    # shear (elastic, O((t/L)^2) = 1e-4 of the bending) changes the tip deflection by 1e-4
+    b = cantilever_strip(20, 2, moment_factor=0.95)
+    r0 = solve(b.model, load_steps=10)
+    r1 = solve(b.model, load_steps=10, bending="dkmt")
+    assert r0.converged and r1.converged and r1.plastic_strain.max() > 1e-3
+    w0, w1 = r0.displacement[b.node, 2], r1.displacement[b.node, 2]
+    assert abs(w1 / w0 - 1) < 1e-3  # measured 1.0e-4
