@@ -119,8 +119,8 @@ def test_moment_extraction_on_the_exact_solution():
 
 def test_graded_mesh_meets_the_closed_form(graded):
     mesh, (w, m, bx) = graded
-    # measured on 12.1k triangles: w0 0.991, M 0.985 (discretisation error, O(h^2): at
-    # fraction 0.4 / 0.5 of sqrt(R t) the moment is 3.0 % / 4.7 % low)
+    # measured on 12.1k triangles (OPT membrane, the default): w0 1.0006, M 0.9989 (Allman:
+    # 0.991, 0.985; the discretisation error is O(h^2))
     assert w == pytest.approx(1.0, abs=TOL)
     assert m == pytest.approx(1.0, abs=TOL)
     assert bx == pytest.approx(np.pi / 4, abs=0.05)  # the peak where the theory puts it
@@ -130,19 +130,25 @@ def test_graded_mesh_meets_the_closed_form(graded):
     assert h_rim == pytest.approx(0.3 * np.sqrt(R * T), rel=0.01)
 
 
-def test_uniform_lattice_of_two_and_a_half_times_the_size_misses(graded):
-    mesh, _ = graded
+def _error(w, m):
+    return max(abs(w - 1), abs(m - 1))
+
+
+def test_uniform_lattice_is_less_accurate_than_the_graded_one(graded):
+    mesh, (wg, mg, _) = graded
     for factor in (1, 2.5):
         uni = mesh_surface(cylinder(), n_triangles=int(factor * mesh.n_triangles))
         w, m, _ = edge_response(uni)
-        # measured: 12k: w0 0.930, M 0.864; 30k: w0 0.971, M 0.953
-        assert max(abs(w - 1), abs(m - 1)) > TOL, (factor, w, m)
+        # measured (OPT): graded 12k error 0.11 %; uniform 12k: w0 1.0077, M 0.968 (3.2 %);
+        # uniform 30k: w0 1.0032, M 1.0004 (0.32 %, still 2.9 times the graded error)
+        assert _error(w, m) > 2 * _error(wg, mg), (factor, w, m)
 
 
 @pytest.mark.slow
 def test_convergence_table_uniform_against_graded():
-    """Uniform lattices need more than 45k triangles for 3 %, the graded one 12k (the table is
-    printed; run with -s)."""
+    """The graded 12k mesh is as accurate as a uniform lattice of 60k (the table is printed;
+    run with -s). Measured (OPT): uniform 12k / 30k / 45k / 60k errors 3.2 / 0.32 / 0.17 /
+    0.14 %, graded 8k / 12k / 16k 0.24 / 0.11 / 0.07 %."""
     rows = []
     for n in (12000, 30000, 45000, 60000):
         m = mesh_surface(cylinder(), n_triangles=n)
@@ -154,8 +160,8 @@ def test_convergence_table_uniform_against_graded():
     for r in rows:
         print(f"{r[0]:12s} {r[1]:9d}  {r[2]:.4f}  {r[3]:.4f}  {r[4]:.3f}")
     uniform = [r for r in rows if r[0] == "uniform"]
-    ok = [r[1] for r in uniform if abs(r[2] - 1) <= TOL and abs(r[3] - 1) <= TOL]
-    assert ok and min(ok) > 4 * rows[-2][1]  # 60k uniform vs 12k graded
-    for r in rows:  # both converge from below (stiffer discretisation), monotonically
-        assert r[2] < 1.0 and r[3] < 1.0
-    assert all(b[2] > a[2] for a, b in zip(uniform, uniform[1:], strict=False))
+    err = [_error(r[2], r[3]) for r in uniform]
+    assert err[0] > TOL > err[1]  # the uniform lattice meets 3 % between 12k and 30k
+    assert all(b < a for a, b in zip(err, err[1:], strict=False))  # monotone convergence
+    graded12 = next(r for r in rows if r[0] == "graded 0.3")
+    assert _error(graded12[2], graded12[3]) < err[-1]  # 12k graded vs 60k uniform

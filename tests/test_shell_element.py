@@ -18,9 +18,9 @@ from pdemesh.shell.verification import cup
 RTOL = 1e-12
 
 
-@pytest.fixture(scope="module")
-def el():
-    return ShellElements(cup(300).model)
+@pytest.fixture(scope="module", params=["allman", "opt"])
+def el(request):
+    return ShellElements(cup(300).model, request.param)
 
 
 def _close(a, b):
@@ -62,8 +62,9 @@ def test_local_operator_decouples_membrane_and_bending(el):
     B = el.local.B.reshape(el.m, 3, 6, 3, 6)  # (m, g, strain, node, local dof)
     assert not np.any(B[:, :, :3][..., BENDING_LOCAL])  # membrane strains: only u, v, rz
     assert not np.any(B[:, :, 3:][..., MEMBRANE_LOCAL])  # curvatures: only w, rx, ry
-    drill = el.local.drill.reshape(el.m, 3, 6)
-    assert not np.any(drill[..., BENDING_LOCAL])
+    if el.local.drill is not None:  # Allman's penalty row (OPT has none)
+        drill = el.local.drill.reshape(el.m, 3, 6)
+        assert not np.any(drill[..., BENDING_LOCAL])
 
 
 def test_local_rigid_body_modes(el):
@@ -84,7 +85,9 @@ def test_local_rigid_body_modes(el):
         ue = ue.reshape(el.m, 18)
         scale = np.abs(el.local.B).max() * np.abs(ue).max()
         assert np.abs(el.local.strains(ue)).max() <= 1e-12 * scale
-        assert np.abs(np.einsum("mj,mj->m", el.local.drill, ue)).max() <= 1e-12 * np.abs(ue).max()
+        if el.local.drill is not None:
+            d = np.einsum("mj,mj->m", el.local.drill, ue)
+            assert np.abs(d).max() <= 1e-12 * np.abs(ue).max()
 
 
 def test_unknown_membrane_is_an_error():

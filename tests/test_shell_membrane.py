@@ -337,9 +337,9 @@ def test_uniaxial_plastic_strip_through_opt():
 def test_unknown_and_default_membrane():
     assert set(MEMBRANES) >= {"allman", "opt"}
     m = cook_membrane(4).model
-    assert ShellElements(m).membrane == "allman"
+    assert ShellElements(m).membrane == "opt"
     np.testing.assert_array_equal(
-        solve(m).displacement, solve(m, membrane="allman").displacement
+        solve(m).displacement, solve(m, membrane="opt").displacement
     )
     assert MEMBRANES["opt"] is opt
 
@@ -416,6 +416,6 @@ def test_cup_plastic_through_opt():
 
 def test_membrane_keyword_reaches_the_element():
     b = scordelis_lo(4)
-    assert b.ratio(solve(b.model, membrane="opt")) != b.ratio(solve(b.model))
+    assert b.ratio(solve(b.model, membrane="allman")) != b.ratio(solve(b.model))
     with pytest.raises(ValueError, match="unknown membrane"):
         solve(b.model, membrane="andes")

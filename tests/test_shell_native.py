@@ -7,24 +7,28 @@ from pdemesh.shell import Material, ShellModel, ShellResult, line_load, solve
 from pdemesh.shell.verification import cup, pinched_cylinder, scordelis_lo
 
 
-def _ratios(builder, meshes):
+def _ratios(builder, meshes, **options):
     out = []
     for n in meshes:
         b = builder(n)
-        out.append(b.ratio(solve(b.model)))
+        out.append(b.ratio(solve(b.model, **options)))
     return np.array(out)
 
 
 def test_scordelis_lo_converges():
-    r = _ratios(scordelis_lo, [4, 8, 16, 32])
-    # monotone convergence from below (DKT facets are stiff on coarse meshes)
+    # Allman: monotone convergence from below (stiff on coarse meshes); OPT (the default):
+    # within 1 % from n = 4 on (measured 0.9954, 0.9919, 0.9932, 0.9936), not monotone
+    r = _ratios(scordelis_lo, [4, 8, 16, 32], membrane="allman")
     assert np.all(np.diff(r) > 0)
     # 2 %: the acceptance tolerance on the finest mesh (measured 0.992 at 32 x 32)
     assert abs(r[-1] - 1) < 0.02
+    r = _ratios(scordelis_lo, [4, 8, 16, 32])
+    assert np.all(np.abs(r - 1) < 0.01)
 
 
-def test_pinched_cylinder_converges():
-    r = _ratios(pinched_cylinder, [8, 16, 32])
+@pytest.mark.parametrize("membrane", ["allman", "opt"])
+def test_pinched_cylinder_converges(membrane):
+    r = _ratios(pinched_cylinder, [8, 16, 32], membrane=membrane)
     assert np.all(np.diff(r) > 0)
     # 3 %: acceptance tolerance; point load singularity converges slowly (measured 0.998)
     assert abs(r[-1] - 1) < 0.03
@@ -59,7 +63,8 @@ def test_plastic_material_below_yield_is_one_linear_solve():
     np.testing.assert_allclose(el.von_mises, ref.von_mises, rtol=1e-7)
 
 
-def test_membrane_stress_uniaxial_strip():
+@pytest.mark.parametrize("membrane, alpha", [("allman", 1.0), ("opt", 1.5)])
+def test_membrane_stress_uniaxial_strip(membrane, alpha):
     # a strip in tension: sigma = F / (b t) everywhere, von Mises = sigma, tau = sigma / 2
     nx, ny, L, w, t = 8, 2, 1.0, 0.2, 0.01
     xs, ys = np.meshgrid(np.linspace(0, L, nx + 1), np.linspace(0, w, ny + 1), indexing="ij")
@@ -77,12 +82,15 @@ def test_membrane_stress_uniaxial_strip():
     F = 1000.0
     q = F / w
     loads = line_load(nodes, ids[-1], (q, 0, 0))
-    # Allman's quadratic edge displacement makes the consistent load of an edge traction carry
-    # drilling moments -+ q l^2 / 12 at the segment ends; they cancel except at the corners
+    # the quadratic edge displacement of Allman (and of OPT's boundary field, scaled by its
+    # alpha_b = 3/2) makes the consistent load of an edge traction carry drilling moments
+    # -+ alpha q l^2 / 12 at the segment ends; they cancel except at the corners (without
+    # them the corner elements are 26 % (Allman) and 62 % (OPT) off)
     seg = w / ny
-    loads[ids[-1, 0], 5] -= q * seg**2 / 12
-    loads[ids[-1, -1], 5] += q * seg**2 / 12
-    res = solve(ShellModel(nodes, tri, t, Material(E=2e11, nu=0.3), fixed=fixed, loads=loads))
+    loads[ids[-1, 0], 5] -= alpha * q * seg**2 / 12
+    loads[ids[-1, -1], 5] += alpha * q * seg**2 / 12
+    res = solve(ShellModel(nodes, tri, t, Material(E=2e11, nu=0.3), fixed=fixed, loads=loads),
+                membrane=membrane)
     s = F / (w * t)
     np.testing.assert_allclose(res.von_mises, s, rtol=1e-8)
     np.testing.assert_allclose(res.max_shear, s / 2, rtol=1e-8)

@@ -40,7 +40,11 @@ def test_rollup_strip_end_moment(fraction):
     assert abs(r.displacement[tip, 2] - w_ex) < 0.01 * L
     if fraction < 1:  # the tip rotation (about -y) is the bending angle 2 pi fraction
         assert r.displacement[tip, 4] == pytest.approx(-2 * np.pi * fraction, rel=1e-3)
-    assert len(r.path) == steps and r.limit_load_factor is None
+    # one path row per converged increment: the requested ones, plus those of cut-backs (the
+    # OPT membrane cuts the first increment back once: it converges in 5-7 iterations, Allman
+    # in 8 without cut-backs)
+    assert len(r.path) >= steps and r.limit_load_factor is None
+    assert r.path["load_factor"].iloc[-1] == 1.0
     assert np.all(np.diff(r.path["load_factor"]) > 0)
 
 
@@ -208,7 +212,8 @@ def test_tangent_matches_finite_differences_elastic(turn):
 
 def test_tangent_matches_finite_differences_plastic():
     mat = Material(E=2.5e9, nu=0.35, yield_stress=1e6, hardening=1e8)
-    b = VN.pinched_cup(3, 3, line_force=10.0, material=mat)
+    # 15 N/m: past first yield with the OPT membrane (10 N/m sufficed for Allman's stiffer one)
+    b = VN.pinched_cup(3, 3, line_force=15.0, material=mat)
     p = NonlinearProblem(b.model, layers=8)
     lp = load_control(p, load_steps=4)
     assert lp.converged and p.al.max() > 0
@@ -386,7 +391,9 @@ def test_pinched_cup_elastoplastic_vs_calculix_nlgeom(ccx):
     """Quarter cup, 0.2 mm wall, pinched at the rim past first yield: rotations of ~25 deg and
     rim displacements of ~25 wall thicknesses (twice the linear answer)."""
     mat = Material(E=2.5e9, nu=0.35, density=1050.0, yield_stress=8e6, hardening=1e8)
-    b = VN.pinched_cup(24, 24, line_force=20.0, material=mat)
+    # 32 x 32: on 24 x 24 CalculiX's S6 is 2.4 % stiffer than its own 48 x 48 answer (native
+    # OPT 24 / 32 / 48: -5.358 / -5.092 / -5.308 mm, ccx -5.164 / -4.996 / -5.267 mm)
+    b = VN.pinched_cup(32, 32, line_force=20.0, material=mat)
     node = b.node
     rn = solve(b.model, geometry="nonlinear", load_steps=5)
     rc = solve(b.model, backend="calculix", geometry="nonlinear", load_steps=5, ccx=ccx)
@@ -394,7 +401,7 @@ def test_pinched_cup_elastoplastic_vs_calculix_nlgeom(ccx):
     assert rn.converged and rc.converged
     assert rn.plastic_strain.max() > 0 and rc.plastic_strain.max() > 0
     un, uc = rn.displacement[node, 0], rc.displacement[node, 0]
-    # 3 %: acceptance tolerance (measured 1.0 %; the elastic NLGEOM answers agree to 0.4 %)
+    # 3 %: acceptance tolerance (measured 1.9 % on 32 x 32, 0.8 % on 48 x 48)
     assert un == pytest.approx(uc, rel=0.03)
     assert abs(un) > 1.5 * abs(lin.displacement[node, 0])  # far from the linear answer
     assert np.rad2deg(np.linalg.norm(rn.displacement[:, 3:], axis=1).max()) > 20

@@ -76,7 +76,8 @@ def test_circular_plate_collapse_pressure():
     assert abs(vals[-1] - 1) < 0.03
 
 
-def test_membrane_strip_hardening_matches_uniaxial_law():
+@pytest.mark.parametrize("membrane, alpha", [("allman", 1.0), ("opt", 1.5)])
+def test_membrane_strip_hardening_matches_uniaxial_law(membrane, alpha):
     # strip in tension past yield: eps = s/E + (s - sy)/H exactly (homogeneous state)
     from pdemesh.shell import ShellModel, line_load
 
@@ -92,10 +93,11 @@ def test_membrane_strip_hardening_matches_uniaxial_law():
     s = 1.5 * MAT.yield_stress
     q = s * t
     loads = line_load(nodes, ids[-1], (q, 0, 0))
-    seg = w / ny  # Allman edge-load drilling moments at the loaded corners
-    loads[ids[-1, 0], 5] -= q * seg**2 / 12
-    loads[ids[-1, -1], 5] += q * seg**2 / 12
-    res = solve(ShellModel(nodes, tri, t, MAT, fixed=fixed, loads=loads), load_steps=3)
+    seg = w / ny  # consistent edge-load drilling moments at the loaded corners (alpha_b)
+    loads[ids[-1, 0], 5] -= alpha * q * seg**2 / 12
+    loads[ids[-1, -1], 5] += alpha * q * seg**2 / 12
+    res = solve(ShellModel(nodes, tri, t, MAT, fixed=fixed, loads=loads), load_steps=3,
+                membrane=membrane)
     assert res.converged
     eps = s / MAT.E + (s - MAT.yield_stress) / MAT.hardening
     # 1e-6: the Newton tolerance on the residual (tol=1e-6), state exact otherwise

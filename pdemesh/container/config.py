@@ -75,7 +75,7 @@ class ContainerSpec:
     layers: int = 8
     load_steps: int = 1
     ccx: str | None = None  # path of the CalculiX executable (else $CCX, else ccx on PATH)
-    membrane: str = "allman"  # the native facet's membrane (pdemesh.shell.native.MEMBRANES)
+    membrane: str = "opt"  # the native facet's membrane (pdemesh.shell.native.MEMBRANES)
     buckling_min: float | None = None  # lowest buckling factor allowed (None: not analysed)
     buckling_modes: int = 4  # modes computed and aggregated (pairs of equal factors: even)
     buckling_rho: float = 50.0  # KS aggregation of the modes, on factors relative to the lowest

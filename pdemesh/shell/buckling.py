@@ -40,7 +40,7 @@ def buckle(
 
     backend   "native" (facet shell, shift-invert Lanczos) or "calculix" (ccx ``*BUCKLE``, S6)
     options   native: ``sigma`` (shift, default from an estimate), ``tol`` (ARPACK, 1e-10),
-              ``ncv``, ``count_negative`` (True), ``membrane`` ("allman"), ``bending``
+              ``ncv``, ``count_negative`` (True), ``membrane`` ("opt"), ``bending``
               ("dkt", or "dkmt" with transverse shear);
               calculix: ``target`` (where the rescaling puts the lowest factor, 5.0) and
               ``window`` (0.2: a run is accepted with its lowest in target (1 +- window)),

@@ -32,7 +32,7 @@ def solve(
 ) -> ShellResult:
     """Static analysis of ``model``; linear elastic, or elasto-plastic if the material yields.
 
-    backend      "native" (DKT + Allman facet shell, this package) or "calculix" (ccx, S6)
+    backend      "native" (DKT + OPT facet shell, this package) or "calculix" (ccx, S6)
     geometry     "linear" (small displacements, the default) or "nonlinear" (large rotations,
                  small strains: native corotational facets, ccx NLGEOM); nodal forces are dead
                  loads, nodal moments fixed vectors conjugate to the spin of the node (see
@@ -52,7 +52,7 @@ def solve(
                  ``thickness_rule`` ("corrected": layer mid-plane points with weights making
                  the elastic stiffness and the fully plastic moment exact; "midpoint": plain
                  equal-layer midpoint rule), ``membrane`` (a key of
-                 ``native.element.MEMBRANES``, default "allman"), ``bending`` ("dkt",
+                 ``native.element.MEMBRANES``, default "opt"), ``bending`` ("dkt",
                  Kirchhoff, the default; "dkmt", with transverse shear: docs/theory.md,
                  "Transverse shear: the DKMT option"); with path="arc-length"
                  also ``max_steps`` (budget of increments, default 200),

@@ -1,12 +1,13 @@
-"""Native flat-facet shell solver: DKT bending + Allman membrane, layered J2 plasticity.
+"""Native flat-facet shell solver: DKT bending + OPT membrane (default), layered J2 plasticity.
 
 A package of small modules, each with one job, in dependency order (none imports this
 ``__init__``; it only re-exports):
 
 frames      element frames R, local 2D coordinates, area; edge numbering, in-plane Gauss rule
 tri6        the 6-node quadratic field shared by the membrane and the bending operators
-membrane    Allman membrane (+ drilling penalty); a further membrane goes beside it
-membrane_opt  the optimal ANDES membrane OPT (Felippa 2003), ``membrane="opt"``
+membrane    Allman membrane (+ drilling penalty), ``membrane="allman"``
+membrane_opt  the optimal ANDES membrane OPT (Felippa 2003), the default; a further membrane
+            goes beside these two
 bending     DKT bending (Kirchhoff)
 bending_dkmt  DKMT bending with transverse shear (Reissner-Mindlin), ``bending="dkmt"``
 element     ShellElements: operators on global dofs (default) and element-frame dofs

@@ -33,7 +33,7 @@ from pdemesh.errors import AnalysisError, SingularStiffnessError
 
 from ..model import DOF_PER_NODE, BucklingResult, ShellModel, ShellResult, normalise_modes
 from .assembly import Assembler
-from .element import ShellElements
+from .element import DEFAULT_MEMBRANE, ShellElements
 from .frames import GAUSS_W
 from .geometric import geometric_stiffness, membrane_forces
 from .linsolve import Factorization
@@ -158,7 +158,7 @@ def _buckle(
     tol: float = 1e-10,
     ncv: int | None = None,
     count_negative: bool = True,
-    membrane: str = "allman",
+    membrane: str = DEFAULT_MEMBRANE,
     bending: str = "dkt",
 ) -> BucklingResult:
     """Lowest ``n_modes`` positive buckling factors of ``model.loads`` (``-model.loads`` with
@@ -329,7 +329,7 @@ class _PreBuckling:
         return Ug, -_symmetric(Ug)
 
 
-def rayleigh_ritz(model: ShellModel, modes: np.ndarray, *, membrane: str = "allman",
+def rayleigh_ritz(model: ShellModel, modes: np.ndarray, *, membrane: str = DEFAULT_MEMBRANE,
                   bending: str = "dkt"):
     """Buckling factors of ``model`` in the span of given modes (k, n, 6), and the linear
     pre-buckling result: (load_factors ascending positive, ShellResult).

@@ -1,6 +1,6 @@
 """The flat-facet shell element: membrane + DKT bending, its strain operators, stiffness, forces.
 
-One job: combine a membrane operator (``membrane.allman`` by default, see ``MEMBRANES``) and
+One job: combine a membrane operator (``membrane_opt.opt`` by default, see ``MEMBRANES``) and
 a bending operator (DKT by default, or the shear-flexible DKMT, see ``BENDINGS``) into the
 generalised strain operator of every element, and from it the element stiffness B^T S B and
 internal force B^T s (+ the drilling penalty, + the elastic transverse shear of DKMT),
@@ -32,6 +32,10 @@ MEMBRANE_LOCAL = np.array([0, 1, 5])  # (u, v, rz) inside a node's 6 local dofs
 BENDING_LOCAL = np.array([2, 3, 4])  # (w, rx, ry)
 # membrane operators by name: (xy, area, L, nu) -> membrane.Membrane; add new membranes here
 MEMBRANES = {"allman": allman, "opt": opt}
+# the default membrane: OPT converges faster than Allman on every shell benchmark measured and
+# matches CalculiX on the container's cup (docs/theory.md, "Optimal membrane triangle (ANDES
+# OPT)")
+DEFAULT_MEMBRANE = "opt"
 # bending operators: Kirchhoff (DKT, no transverse shear) or Reissner-Mindlin (DKMT)
 BENDINGS = ("dkt", "dkmt")
 
@@ -102,7 +106,7 @@ class ShellElements:
     shear, ``bending_dkmt``).
     """
 
-    def __init__(self, model: ShellModel, membrane: str = "allman", bending: str = "dkt"):
+    def __init__(self, model: ShellModel, membrane: str = DEFAULT_MEMBRANE, bending: str = "dkt"):
         if membrane not in MEMBRANES:
             raise ValueError(f"unknown membrane {membrane!r}; valid: {', '.join(MEMBRANES)}")
         if bending not in BENDINGS:

@@ -21,7 +21,7 @@ from pdemesh.errors import ShellConvergenceError
 
 from ..model import DOF_PER_NODE, ShellModel, ShellResult
 from .assembly import Assembler
-from .element import ShellElements
+from .element import DEFAULT_MEMBRANE, ShellElements
 from .frames import GAUSS_W
 from .pathfollow import arc_length
 from .section import LayeredSection, element_fields
@@ -49,7 +49,7 @@ class LinearShellProblem:
     """
 
     def __init__(self, model: ShellModel, *, layers: int = 8, thickness_rule: str = "corrected",
-                 membrane: str = "allman", bending: str = "dkt"):
+                 membrane: str = DEFAULT_MEMBRANE, bending: str = "dkt"):
         self.model = model
         self.el = ShellElements(model, membrane, bending)
         ndof = DOF_PER_NODE * model.n_nodes
@@ -118,7 +118,7 @@ def solve_arc_length(
     max_cutbacks: int = 10,
     raise_on_failure: bool = False,
     thickness_rule: str = "corrected",
-    membrane: str = "allman",
+    membrane: str = DEFAULT_MEMBRANE,
     bending: str = "dkt",
     max_steps: int = 200,
     track=(),

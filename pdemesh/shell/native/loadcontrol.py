@@ -33,6 +33,7 @@ from pdemesh.errors import ShellConvergenceError
 
 from .. import path as lpath
 from ..model import ShellModel, ShellResult
+from .element import DEFAULT_MEMBRANE
 from .linsolve import SPDSolver
 from .nonlinear import NonlinearProblem, State
 
@@ -197,7 +198,7 @@ def solve_nonlinear(
     max_cutbacks: int = 10,
     raise_on_failure: bool = False,
     thickness_rule: str = "corrected",
-    membrane: str = "allman",
+    membrane: str = DEFAULT_MEMBRANE,
     bending: str = "dkt",
     track=(),
 ) -> ShellResult:

@@ -12,7 +12,7 @@ element of ``element`` (``ShellElements.local``) and the layered J2 section of `
 The interface (free dofs: the model's dofs not held, numbered in increasing global order);
 it is that of ``pathfollow.PathProblem`` (the arc-length follower) as well:
 
-    problem = NonlinearProblem(model, layers=8, thickness_rule="corrected", membrane="allman")
+    problem = NonlinearProblem(model, layers=8, thickness_rule="corrected", membrane="opt")
     problem.n_free                 number of free dofs
     problem.f_ref                  (n_free,) reference load (lambda = 1): forces N, moments N m
     s = problem.initial_state()    the undeformed State
@@ -54,7 +54,7 @@ import scipy.sparse as sp
 from ..model import DOF_PER_NODE, ShellModel, ShellResult
 from . import corotational as cr
 from .assembly import Assembler
-from .element import ShellElements
+from .element import DEFAULT_MEMBRANE, ShellElements
 from .frames import GAUSS_W
 from .rotations import (
     continued,
@@ -122,7 +122,7 @@ class NonlinearProblem:
         *,
         layers: int = 8,
         thickness_rule: str = "corrected",
-        membrane: str = "allman",
+        membrane: str = DEFAULT_MEMBRANE,
     bending: str = "dkt",
     ):
         self.model = model

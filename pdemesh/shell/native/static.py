@@ -21,7 +21,7 @@ from pdemesh.errors import ShellConvergenceError, SingularStiffnessError
 from .. import path as lpath
 from ..model import DOF_PER_NODE, ShellModel, ShellResult
 from .assembly import Assembler
-from .element import ShellElements
+from .element import DEFAULT_MEMBRANE, ShellElements
 from .frames import GAUSS_W
 from .linsolve import SPDSolver, sparse_solve
 from .section import LayeredSection, element_fields
@@ -82,13 +82,13 @@ def solve_native(
     max_cutbacks: int = 10,
     raise_on_failure: bool = False,
     thickness_rule: str = "corrected",
-    membrane: str = "allman",
+    membrane: str = DEFAULT_MEMBRANE,
     bending: str = "dkt",
     track=(),
 ):
     """Native solve; see :func:`pdemesh.shell.solve.solve` for the arguments and result.
 
-    ``membrane``: the membrane operator, a key of ``element.MEMBRANES`` ("allman");
+    ``membrane``: the membrane operator, a key of ``element.MEMBRANES`` ("opt");
     ``bending``: one of ``element.BENDINGS`` ("dkt").
     ``track``: (node, dof) pairs whose values the result's ``path`` records per increment.
     """
