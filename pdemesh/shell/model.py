@@ -238,6 +238,14 @@ def line_load(nodes: np.ndarray, polyline: np.ndarray, force_per_length, *, clos
     force_per_length: (3,) force per unit length (N/m), constant along the line, lumped to the
     nodes by the linear shape functions (each segment gives half of q*L to each end).
     closed=True joins the last node to the first (a ring such as a rim).
+
+    Forces only. The membranes with drilling rotations (OPT, Allman) have a quadratic edge
+    displacement, so the fully consistent load of an in-plane edge traction also has drilling
+    moments -+ alpha q_n l^2 / 12 at the segment ends (alpha = 1.5 for OPT, 1 for Allman).
+    They cancel between segments and vanish on a closed ring; at the two ends of an open
+    loaded edge, leaving them out perturbs the stress near those ends (a uniaxial strip: up to
+    62 % with OPT, 26 % with Allman, at the loaded corner, decaying by orders of magnitude
+    within a few elements; tests/test_shell_native.py).
     """
     nodes = np.asarray(nodes, dtype=float)
     idx = np.asarray(polyline, dtype=np.int64)
