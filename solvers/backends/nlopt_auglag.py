@@ -54,6 +54,8 @@ class _PassedTest(Exception):
     def __init__(self, x):
         super().__init__("passed the kit's convergence test")
         self.x = x
+
+
 _LOCALS = {"LD_LBFGS": nlopt.LD_LBFGS, "LD_SLSQP": nlopt.LD_SLSQP, "LN_BOBYQA": nlopt.LN_BOBYQA}
 
 

@@ -1,4 +1,4 @@
-"""The flat-facet shell element: membrane + DKT bending, its strain operators, stiffness, forces.
+"""The flat-facet shell element: membrane + plate bending, strain operators, stiffness, forces.
 
 One job: combine a membrane operator (``membrane_opt.opt`` by default, see ``MEMBRANES``) and
 a bending operator (DKT by default, or the shear-flexible DKMT, see ``BENDINGS``) into the
@@ -32,9 +32,9 @@ MEMBRANE_LOCAL = np.array([0, 1, 5])  # (u, v, rz) inside a node's 6 local dofs
 BENDING_LOCAL = np.array([2, 3, 4])  # (w, rx, ry)
 # membrane operators by name: (xy, area, L, nu) -> membrane.Membrane; add new membranes here
 MEMBRANES = {"allman": allman, "opt": opt}
-# the default membrane: OPT converges faster than Allman on every shell benchmark measured and
-# matches CalculiX on the container's cup (docs/theory.md, "Optimal membrane triangle (ANDES
-# OPT)")
+# the default membrane: OPT removes Allman's coarse-mesh membrane error (Scordelis-Lo 0.9954
+# against 0.9232 of 0.3024 at n = 4, in-plane bending) (docs/theory.md, "Optimal membrane
+# triangle (ANDES OPT)")
 DEFAULT_MEMBRANE = "opt"
 # bending operators: Kirchhoff (DKT, no transverse shear) or Reissner-Mindlin (DKMT)
 BENDINGS = ("dkt", "dkmt")
