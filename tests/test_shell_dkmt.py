@@ -61,6 +61,24 @@ def test_thick_plate_matches_the_mindlin_navier_solution():
     assert w_dkt / wm < 0.955
 
 
+def test_thick_plate_on_a_distorted_mesh():
+    # interior nodes moved by up to h / 4 at random (the centre kept): DKMT's error against the
+    # Mindlin series stays that of DKT against the Kirchhoff one (measured 0.400 % / 0.392 %)
+    model, c = ss_plate(16, 0.1)
+    nodes = model.nodes.copy()
+    x, y = nodes[:, 0], nodes[:, 1]
+    inner = (x > 1e-9) & (x < 1 - 1e-9) & (y > 1e-9) & (y < 1 - 1e-9)
+    inner[c] = False
+    h = 1.0 / 16
+    nodes[inner, :2] += np.random.default_rng(1).uniform(-h / 4, h / 4, (inner.sum(), 2))
+    moved = ShellModel(nodes, model.triangles, 0.1, model.material, fixed=model.fixed,
+                       loads=surface_load(nodes, model.triangles, (0, 0, -1.0)))
+    wk, wm = navier_centre(1.0, 0.1, 1e9, 0.3, 1.0)
+    err_m = abs(-solve(moved, bending="dkmt").displacement[c, 2] / wm - 1)
+    err_k = abs(-solve(moved).displacement[c, 2] / wk - 1)
+    assert err_m < 6e-3 and abs(err_m - err_k) < 5e-4
+
+
 @pytest.mark.parametrize("n_length", [10, 20])
 def test_thick_cantilever_matches_timoshenko(n_length):
     # L = 1, b = 0.1, t = 0.25, nu = 0 under an end shear: the shear deflection P L / (k_s G A)
