@@ -28,7 +28,7 @@ from pdemesh.shell import (
 from pdemesh.shell import verification_buckling as VB
 from pdemesh.shell.native import Assembler, ShellElements, elastic_section, pardiso_available
 from pdemesh.shell.native.geometric import geometric_stiffness, membrane_forces
-from pdemesh.shell.native.linsolve import Factorization
+from pdemesh.shell.native.linsolve import Factorization, NotPositiveDefinite, SPDSolver
 
 PS = Material(E=2.5e9, nu=0.35)
 
@@ -293,6 +293,19 @@ def test_bad_arguments():
 
 
 # ------------------------------------------------------------------------------- factorisation
+
+
+def test_spd_solver_names_an_indefinite_matrix():
+    # PARDISO's SPD mode on an indefinite tangent: a typed error, so that load control can say
+    # "not positive definite" instead of passing on PARDISO's error code
+    if not pardiso_available():
+        pytest.skip("pypardiso not installed")
+    n = 4000  # above PARDISO_MIN
+    main = np.linspace(-1.0, 10.0, n)
+    A = sp.diags([main, np.full(n - 1, 0.1), np.full(n - 1, 0.1)], [0, -1, 1]).tocsr()
+    with SPDSolver("pardiso") as spd, pytest.raises(NotPositiveDefinite):
+        spd.solve(sp.triu(A).tocsr(), np.ones(n))
+    assert issubclass(NotPositiveDefinite, np.linalg.LinAlgError)
 
 
 @pytest.mark.parametrize("solver", ["superlu", "pardiso"])

@@ -138,7 +138,7 @@ def sparse_solve(U: sp.csr_matrix, b: np.ndarray, solver: str | None = None) -> 
             with _threads():
                 x = ps.solve(U, b)
         except _PARDISO["error"] as exc:
-            raise np.linalg.LinAlgError(f"PARDISO: {exc}") from exc
+            raise _pardiso_failure(exc) from exc
         finally:
             ps.free_memory(everything=True)
     else:
@@ -156,6 +156,18 @@ def sparse_solve(U: sp.csr_matrix, b: np.ndarray, solver: str | None = None) -> 
             raise np.linalg.LinAlgError(f"SuperLU: {exc}") from exc
         x = lu.solve(b)
     return _check_finite(x)
+
+
+class NotPositiveDefinite(np.linalg.LinAlgError):
+    """A matrix expected symmetric positive definite is not (PARDISO error -4 in SPD mode):
+    for a tangent stiffness, the load is at or past a limit or bifurcation point."""
+
+
+def _pardiso_failure(exc) -> np.linalg.LinAlgError:
+    """LinAlgError of a PyPardisoError; NotPositiveDefinite for PARDISO's error -4."""
+    if getattr(exc, "value", None) == -4:
+        return NotPositiveDefinite("the matrix is not positive definite (PARDISO error -4)")
+    return np.linalg.LinAlgError(f"PARDISO: {exc}")
 
 
 class SPDSolver:
@@ -203,7 +215,7 @@ class SPDSolver:
                 x = ps._call_pardiso(U, bf)
         except _PARDISO["error"] as exc:
             self.close()
-            raise np.linalg.LinAlgError(f"PARDISO: {exc}") from exc
+            raise _pardiso_failure(exc) from exc
         finally:
             ps.set_phase(13)
         return _check_finite(x)

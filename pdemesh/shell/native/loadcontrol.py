@@ -34,7 +34,7 @@ from pdemesh.errors import ShellConvergenceError
 from .. import path as lpath
 from ..model import ShellModel, ShellResult
 from .element import DEFAULT_MEMBRANE
-from .linsolve import SPDSolver
+from .linsolve import NotPositiveDefinite, SPDSolver
 from .nonlinear import NonlinearProblem, State
 
 MAX_DEFORMATIONAL_ROTATION = 1.0  # rad: beyond, elements are too coarse for the curvature
@@ -126,6 +126,8 @@ def newton(problem, state, lam, tol, max_iterations, lin, corrections=None):
             return state, it, False, msg, hist
         try:
             du = -lin.solve(state, r)
+        except NotPositiveDefinite:
+            return state, it, False, "the tangent stiffness is not positive definite", hist
         except (RuntimeError, np.linalg.LinAlgError) as exc:
             return state, it, False, f"tangent solve failed ({exc})", hist
         indefinite |= float(r @ du) > 0  # r . K^-1 r < 0
