@@ -102,3 +102,13 @@ def test_json_output_takes_numpy_values():
     out = json.loads(dumps({"passed": np.bool_(True), "value": np.float64(np.nan),
                             "x": np.arange(2), "pair": (np.int64(2), np.inf)}))
     assert out == {"passed": True, "value": None, "x": [0, 1], "pair": [2, None]}
+
+
+def test_run_line_signs_the_change_of_the_objective():
+    # reduction = 1 - f / f_start; the line prints the change, so a lighter cup reads "-77.8 %"
+    from pdemesh.cli.study import _run_line
+
+    r = {"backend": "casadi-ipopt", "f": 0.2219, "reduction": 0.7781, "max_violation": 1e-11,
+         "n_evaluations": 336, "success": True}
+    assert "(-77.810 % against the start)" in _run_line(r)
+    assert "(+5.000 % against the start)" in _run_line({**r, "reduction": -0.05})

@@ -80,8 +80,8 @@ def _run_line(r: dict) -> str:
         head = f"{r['backend']}: finished run found in the log, nothing evaluated;"
     else:
         head = f"{r['backend']}:"
-    red = r.get("reduction")
-    red_s = f" ({100 * red:+.3f} % against the start)" if red is not None and math.isfinite(
+    red = r.get("reduction")  # 1 - f / f_start: positive when the objective fell
+    red_s = f" ({-100 * red:+.3f} % against the start)" if red is not None and math.isfinite(
         red) else ""
     return (f"{head} objective {r['f']:.6g}{red_s}, max violation {r['max_violation']:.2g}, "
             f"{r['n_evaluations']} evaluations logged, success {r['success']}")
