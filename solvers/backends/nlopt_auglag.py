@@ -9,7 +9,8 @@ xtol_rel 1e-7 / ftol_rel 1e-10 between feasible iterates; constraint tolerances 
 With ``stop_at_test=True`` (the default) it also stops at the first objective call with gradient
 whose point passes the kit's convergence test (violation, stationarity, complementarity: the
 test every backend is judged by, ``Session.passes``), instead of polishing on to its own xtol:
-on the default container study NLopt passed the test 20 % of its evaluations before it stopped.
+in a logged run of the default container study without it, the first point that passed was
+evaluation 637 of 805.
 
 Constraint scaling (``scaling="gradient"``, the default; ``"none"`` switches it off): NLopt
 sees w_j c_j with w_j = min(1, |grad f|_inf / |grad c_j|_inf) at the start point, the rule of
