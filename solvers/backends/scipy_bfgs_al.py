@@ -40,7 +40,6 @@ from __future__ import annotations
 import numpy as np
 from scipy.optimize import Bounds, minimize
 
-from ..kkt import kkt_residual
 from ..scaling import check_scaling, gradient_weights
 from ..session import Outcome, Session
 from ..stepback import run_guarded
@@ -89,8 +88,7 @@ def solve(session: Session, *, inner: str = "L-BFGS-B", max_outer: int = 40,
             c2 = float(he @ he + np.maximum(ci, 0) @ np.maximum(ci, 0))
             st["rho"] = float(np.clip(10 * max(1, abs(rec.f)) / max(1, 0.5 * c2), 1e-8, 1e8))
         if ls_multipliers and constrained:
-            kkt = kkt_residual(x, rec.f, g, Je, Ji, rec.ineq, pb.lower, pb.upper,
-                               act_tol=max(session.kkt_tol, session.feas_tol))
+            kkt = session.kkt(rec, g, Je, Ji)
             st["lam"] = np.clip(kkt.lam_eq / st["we"], -1e12, 1e12)
             st["mu"] = np.clip(kkt.mu_ineq / st["wi"], 0.0, 1e12)
         st["s0"] = first_step * max(1.0, float(np.max(np.abs(x), initial=0.0)))
