@@ -123,14 +123,16 @@ def test_augmented_lagrangian_is_blind_to_constraint_scale(backend):
     assert off.n_evaluations > 3.0 * plain.n_evaluations or not off.success
 
 
+@pytest.mark.parametrize("backend", ["nlopt-auglag", "casadi-ipopt"])
 @pytest.mark.parametrize("name", ["HS035", "HS071"])
-def test_nlopt_stops_at_the_kits_convergence_test(name):
-    """NLopt's own xtol polishes far past the test every backend is judged by (HS035: 236
-    evaluations against 128 when it stops at the first point that passes, HS071 490 against
-    410); ``stop_at_test`` (the default) stops there, ``False`` lets NLopt finish."""
+def test_backend_stops_at_the_kits_convergence_test(name, backend):
+    """NLopt's xtol and IPOPT's tol (0.01 tol) polish far past the test every backend is judged
+    by. Evaluations when they stop at the first point that passes it, against finishing:
+    NLopt HS035 128 / 236, HS071 410 / 490; IPOPT HS035 39 / 159, HS071 40 / 127.
+    ``stop_at_test`` (the default) stops there, ``False`` lets the backend finish."""
     case = hs_problem(name)
-    early = solvers.minimize(case.problem, "nlopt-auglag")
-    late = solvers.minimize(case.problem, "nlopt-auglag", stop_at_test=False)
+    early = solvers.minimize(case.problem, backend)
+    late = solvers.minimize(case.problem, backend, stop_at_test=False)
     assert early.success and "stopped at the kit's convergence test" in early.message, early
     assert late.success and "stopped at the kit's" not in late.message, late
     assert early.n_evaluations < late.n_evaluations

@@ -9,7 +9,15 @@ Jacobian, or more failures, end the solve and the kit's step-back driver restart
 good iterate in a smaller box. Python exceptions in callbacks are
 stashed and re-raised after the solve. History rows come from the iteration callback. Python
 references to all callbacks are kept on the solver object while it runs.
-Options: ``max_iter`` (3000), ``ipopt`` (dict of extra IPOPT options).
+
+With ``stop_at_test=True`` (the default) the iteration callback also applies the kit's
+convergence test (``Session.passes``, the test every backend is judged by) at each iterate
+whose Jacobian IPOPT has just had (IPOPT checks its own convergence, and then calls the
+callback, after evaluating the derivatives at the new iterate, so the test costs no
+evaluation) and stops IPOPT there (``User_Requested_Stop``). Without it IPOPT goes on to its
+own ``tol`` (0.01 tol): in the logged run of the default container study the first iterate
+that passed the kit's test was evaluation 146 of 336, 4.5e-5 relative above the final mass.
+Options: ``max_iter`` (3000), ``ipopt`` (dict of extra IPOPT options), ``stop_at_test``.
 """
 
 from __future__ import annotations
@@ -55,6 +63,7 @@ class _BlackBox(ca.Callback):
         self.failures, self.max_cutbacks = 0, max_cutbacks
         self.n, self.m = pb.n, 1 + pb.n_eq + pb.n_ineq
         self.jac_cb = None
+        self.last_jacobian = None  # (x, g, J_eq, J_ineq) of the latest Jacobian call
         self.construct("blackbox", {})
 
     def get_n_in(self):
@@ -95,6 +104,7 @@ class _BlackBox(ca.Callback):
         except BaseException as exc:  # noqa: BLE001 - re-raised after the solve
             self.stash.append(exc)
             return nan
+        self.last_jacobian = (x.copy(), g, Je, Ji)
         return np.vstack((g[None, :], Je, Ji))
 
     def has_jacobian(self):
@@ -106,9 +116,13 @@ class _BlackBox(ca.Callback):
 
 
 class _Iter(ca.Callback):
-    def __init__(self, session: Session, stash: list, nx: int, ng: int):
+    def __init__(self, session: Session, stash: list, nx: int, ng: int,
+                 blackbox: _BlackBox | None = None):
+        """``blackbox``: test the kit's convergence at iterates with a fresh Jacobian there."""
         ca.Callback.__init__(self)
         self.session, self.stash, self.nx, self.ng = session, stash, nx, ng
+        self.blackbox = blackbox
+        self.passed: np.ndarray | None = None  # the iterate that passed the kit's test
         self.construct("iterations", {})
 
     def get_n_in(self):
@@ -136,23 +150,36 @@ class _Iter(ca.Callback):
     def eval(self, arg):
         if self.stash:
             return [1]
+        x = np.asarray(arg[0]).ravel()
         try:
-            self.session.iterate(np.asarray(arg[0]).ravel())
+            self.session.iterate(x)
+            if self._passes(x):
+                self.passed = x.copy()
+                return [1]
         except BaseException as exc:  # noqa: BLE001 - re-raised after the solve
             self.stash.append(exc)
             return [1]
         return [0]
 
+    def _passes(self, x: np.ndarray) -> bool:
+        """The kit's test at x, when the latest Jacobian was taken at exactly x (cached record,
+        no new evaluation)."""
+        last = self.blackbox.last_jacobian if self.blackbox is not None else None
+        if last is None or not np.array_equal(last[0], x):
+            return False
+        rec = self.session.value(x)
+        return self.session.passes(rec, self.session.kkt(rec, *last[1:]))
+
 
 def solve(session: Session, *, max_iter: int = 3000, ipopt: dict | None = None,
-          max_cutbacks: int = 5, max_failures: int = 20) -> Outcome:
+          max_cutbacks: int = 5, max_failures: int = 20, stop_at_test: bool = True) -> Outcome:
     pb = session.problem
     ng = pb.n_eq + pb.n_ineq
 
     def attempt(x0, lo, hi):
         stash: list = []
         bb = _BlackBox(session, stash, max_cutbacks)
-        it = _Iter(session, stash, pb.n, ng)
+        it = _Iter(session, stash, pb.n, ng, bb if stop_at_test else None)
         xs = ca.MX.sym("x", pb.n)
         y = bb(xs)
         nlp = {"x": xs, "f": y[0]}
@@ -187,6 +214,8 @@ def solve(session: Session, *, max_iter: int = 3000, ipopt: dict | None = None,
             raise stash[0]
         stats = solver.stats()
         status = stats.get("return_status", "unknown")
+        if it.passed is not None:
+            return Outcome(it.passed, "IPOPT stopped at the kit's convergence test", 0, True)
         if sol is None or status in ("Invalid_Number_Detected", "Error_In_Step_Computation"):
             rec = session.last_good
             bad = np.asarray(sol["x"]).ravel() if sol is not None else np.asarray(x0)
