@@ -39,7 +39,7 @@ from .geometric import geometric_stiffness, membrane_forces
 from .linsolve import Factorization
 from .section import LayeredSection, element_fields
 
-SHIFT = 0.9  # sigma / lambda_est (lambda_est >= lambda_1 always: see _estimate)
+SHIFT = 0.95  # sigma / lambda_est (lambda_est >= lambda_1 always: see _estimate)
 SHIFT_BACKOFF = 0.7  # sigma reduced by this when a factor lies below it
 ESTIMATE_STEPS = 20  # Lanczos steps of the estimate (an upper bound at any step count)
 NONE_TOL = 1e-2  # 1/lambda below NONE_TOL * scale: no positive factor (see _scale)
