@@ -35,7 +35,7 @@ from ..model import DOF_PER_NODE, BucklingResult, ShellModel, ShellResult, norma
 from .assembly import Assembler
 from .element import DEFAULT_MEMBRANE, ShellElements
 from .frames import GAUSS_W
-from .geometric import geometric_stiffness, membrane_forces
+from .geometric import geometric_stiffness, membrane_forces, projected_geometric
 from .linsolve import Factorization
 from .section import LayeredSection, element_fields
 
@@ -340,12 +340,11 @@ def rayleigh_ritz(model: ShellModel, modes: np.ndarray, *, membrane: str = DEFAU
     the linear solve alone (docs/theory.md, "Linear buckling").
     """
     st = _PreBuckling(model, membrane, reverse=False, bending=bending)
-    try:
-        _, G = st.geometric()
-    finally:
-        st.F.close()
-    V = modes.reshape(len(modes), -1)[:, st.free].T  # (n_free, k)
-    Kr, Gr = V.T @ (st.K @ V), V.T @ (G @ V)
+    st.F.close()
+    full = modes.reshape(len(modes), -1)
+    full = np.where(np.isin(np.arange(st.ndof), st.free), full, 0.0)  # free-dof projection
+    V = full[:, st.free].T  # (n_free, k)
+    Kr, Gr = V.T @ (st.K @ V), -projected_geometric(st.el, st.N, full)
     mu, _ = sla.eigh(Gr, Kr)  # K v = lambda G v  <=>  G v = (1 / lambda) K v
     mu = mu[mu > NONE_TOL * np.abs(mu).max()]
     return np.sort(1.0 / mu), st.pre

@@ -68,3 +68,17 @@ def geometric_stiffness(el, N: np.ndarray) -> np.ndarray:
     for i in range(3):  # the three translation components, each with the same block
         Kg[:, :, i, :, i] = H
     return Kg.reshape(m, 18, 18)
+
+
+def projected_geometric(el, N: np.ndarray, V: np.ndarray) -> np.ndarray:
+    """V^T K_g V (k, k) for k global vectors V (k, ndof), element by element (no assembly).
+
+    The same numbers as projecting the assembled :func:`geometric_stiffness` (to round-off):
+    sum over elements and translation components of the corner translations' H-form. For
+    Rayleigh-Ritz on known modes; zero entries of V at fixed dofs make it the free-dof
+    projection.
+    """
+    H = corner_matrix(el.xy, el.area, N)
+    corners = el.dofs[:, ::6]  # (m, 3) the dof of each corner's x translation
+    T = V[:, corners[..., None] + np.arange(3)]  # (k, m, 3 corners, 3 components)
+    return np.einsum("mab,kmai,lmbi->kl", H, T, T, optimize=True)
