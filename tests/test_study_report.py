@@ -243,3 +243,21 @@ def test_container_report_in_headless_chromium(tmp_path, ccx):
     assert cons["max shear stress <= limit"]["status"] == "inactive"
     outputs = {r["output"]: r for r in page["tables"]["outputs"]}
     assert outputs["mass"]["unit"] == "g" and outputs["wall thickness"]["unit"] == "um"
+
+
+def test_outputs_table_gives_no_relative_change_for_a_wave_number():
+    """A first mode going from 4 circumferential waves to an axisymmetric one (0) is not a
+    "-100 %" change: outputs declared ``ratio=False`` show no change column value."""
+    import pandas as pd
+
+    from pdemesh.models.schema import Output, Schema
+    from pdemesh.study.report.tables import outputs_table
+
+    schema = Schema((Output("mass", "mass", "kg", "g", 1e3),
+                     Output("buckling_waves", "waves", digits=6, ratio=False)), "mass", (),
+                    ("mass", "buckling_waves"))
+    table = outputs_table(schema, {"mass": 2.0, "buckling_waves": 4},
+                          {"mass": 1.0, "buckling_waves": 0}, "optimum").set_index("output")
+    assert table.loc["mass", "change %"] == pytest.approx(-50.0)
+    assert pd.isna(table.loc["waves", "change %"])  # None in a float column
+    assert table.loc["waves", "optimum"] == 0.0

@@ -68,7 +68,8 @@ def schema(spec: ContainerSpec) -> Schema:
             Output("buckling_factor_ks", "buckling factor, KS bound of the lowest modes",
                    description="smooth lower bound over the computed modes"),
             Output("buckling_min", "buckling factor required"),
-            Output("buckling_waves", "circumferential waves of the first mode", digits=6),
+            Output("buckling_waves", "circumferential waves of the first mode", digits=6,
+                   ratio=False, description="0: an axisymmetric mode"),
             Output("seconds_buckling", "seconds: linear buckling", "s"),
         )
         constraints += (Constraint("buckling", "buckling_factor_ks", ">=", "buckling_min",

@@ -37,6 +37,7 @@ class Output:
     scale: float = 1.0
     digits: int = 4  # significant digits when shown
     description: str = ""
+    ratio: bool = True  # False: a relative change means nothing (a wave number, a code)
 
     @property
     def shown_unit(self) -> str:

@@ -61,7 +61,7 @@ def outputs_table(schema: Schema, start: dict, optimum: dict, label: str) -> pd.
     rows = []
     for o in schema.summary_outputs():
         a, b = start.get(o.name), optimum.get(o.name)
-        change = 100.0 * (b / a - 1.0) if isinstance(a, int | float) and isinstance(
+        change = 100.0 * (b / a - 1.0) if o.ratio and isinstance(a, int | float) and isinstance(
             b, int | float) and a else None
         rows.append({"output": o.label, "unit": o.shown_unit, "start": o.show(a),
                      label: o.show(b), "change %": change})
