@@ -122,7 +122,8 @@ def _buckling_mode(doc: Document, label: str, an, poly) -> None:
     doc.png(render_png(shown, "mode 1 |u|", "mode 1 (max 1)", cmap="viridis", clim=(0.0, 1.0),
                        show_edges=False, window_size=WINDOW, fmt="%.2f", view=("side", "iso")),
             f"{label}: first buckling mode, load factor {b.load_factors[0]:.3g}"
-            + (f", {waves} waves around" if waves else "")
+            + ("" if waves is None else ", axisymmetric (0 waves around)" if waves == 0
+               else f", {waves} waves around")
             + " (shape exaggerated: largest translation 4 % of the part's size)",
             f"{label}-buckling-mode", "fig-buckling-mode")
 
