@@ -15,8 +15,9 @@ convergence test (``Session.passes``, the test every backend is judged by) at ea
 whose Jacobian IPOPT has just had (IPOPT checks its own convergence, and then calls the
 callback, after evaluating the derivatives at the new iterate, so the test costs no
 evaluation) and stops IPOPT there (``User_Requested_Stop``). Without it IPOPT goes on to its
-own ``tol`` (0.01 tol): in the logged run of the default container study the first iterate
-that passed the kit's test was evaluation 146 of 336, 4.5e-5 relative above the final mass.
+own ``tol`` (0.01 tol): on the default container study it polished on to 336 evaluations;
+stopping at the test took 185 (153 in a run with a slightly different buckling shift), with
+masses 1e-6 (4.6e-5) relative above the polished one.
 Options: ``max_iter`` (3000), ``ipopt`` (dict of extra IPOPT options), ``stop_at_test``.
 """
 
