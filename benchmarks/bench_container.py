@@ -18,7 +18,7 @@ fixed against the per-design smoothed mesh, and (on request) the optimisation pe
 3. Whether the optimum moves with per-design smoothing: IPOPT on the 10k study, fixed against
    smooth (mass, thickness, buckling factor, evaluations).
 4. ``PDEMESH_BENCH_OPTIMISE=1``: the default study (16k) under the three core backends, serial
-   FD (about 5 min for IPOPT and 15-25 min for each augmented-Lagrangian backend here).
+   FD (about 4 min for IPOPT and 13-15 min for each augmented-Lagrangian backend here).
 """
 
 from __future__ import annotations
