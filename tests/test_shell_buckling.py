@@ -409,3 +409,25 @@ def test_cup_native_against_calculix(ccx):
     # 5 %: the brief's tolerance; measured +1.0 to +1.3 % on all six (native stiffer)
     np.testing.assert_allclose(rn.load_factors, rc.load_factors, rtol=0.05)
     np.testing.assert_allclose(rc.load_factors[0::2], rc.load_factors[1::2], rtol=1e-4)
+
+
+def test_projected_geometric_equals_the_assembled_projection():
+    """Rayleigh-Ritz projects K_g element by element (``projected_geometric``, no assembly):
+    V^T K_g V must equal the projection of the assembled free-dof K_g, to round-off (1e-12
+    relative: sums of 2k terms per element in another order), for vectors that are zero at
+    the fixed dofs (as buckling modes are)."""
+    from pdemesh.shell.native.geometric import projected_geometric
+
+    model = _cup()
+    el = ShellElements(model)
+    ndof = 6 * model.n_nodes
+    K, G, free = _matrices(model)
+    u = np.zeros(ndof)
+    u[free] = sp.linalg.spsolve(K.tocsc(), model.loads.ravel()[free])
+    N = membrane_forces(el, model.material, u)
+    V = np.zeros((3, ndof))
+    V[:, free] = np.random.default_rng(7).standard_normal((3, len(free)))
+    ref = V[:, free] @ (-G @ V[:, free].T)  # G = -K_g on the free dofs
+    got = projected_geometric(el, N, V)
+    np.testing.assert_allclose(got, ref, rtol=0, atol=1e-12 * np.abs(ref).max())
+    np.testing.assert_allclose(got, got.T, rtol=0, atol=1e-14 * np.abs(ref).max())
