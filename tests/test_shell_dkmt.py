@@ -175,12 +175,38 @@ def test_corotational_tangent_with_shear_matches_finite_differences():
     assert err < 1e-6, err  # measured 1e-9
 
 
-def test_scordelis_lo_passes_the_kirchhoff_plateau():
-    # DKT's limit is 0.9938 x 0.3024 (tests/test_shell_membrane.py); with shear the roof is
-    # more flexible, and on 96 x 96 cells DKMT gives 0.9954 (docs/theory.md table)
+@pytest.fixture(scope="module")
+def roof_series():
+    """The roof by the second method (Fourier series x solve_bvp, Sanders' shell theory):
+    (Reissner-Mindlin k_s = 5/6, Kirchhoff) deflections. 20 harmonics: 1.4e-7 relative."""
+    from pdemesh.shell.reference_roof import scordelis_lo_deflection
+
+    return (scordelis_lo_deflection(harmonics=20),
+            scordelis_lo_deflection(harmonics=20, shear_factor=1e3))
+
+
+def test_scordelis_lo_converged_answers_of_the_two_shell_theories(roof_series):
+    # the series gives 0.301463 (Reissner-Mindlin) and 0.300625 (Kirchhoff): MacNeal and
+    # Harder's 0.3024 lies 0.31 % above the converged shear-flexible shell and 0.59 % above
+    # the Kirchhoff one (docs/theory.md, "Scordelis-Lo: what the converged shell gives")
+    rm, kl = (v / 0.3024 for v in roof_series)
+    assert 0.9965 < rm < 0.9973 and 0.9937 < kl < 0.9945
+    assert 2.5e-3 < rm / kl - 1 < 3.1e-3  # transverse shear: +0.28 %
+
+
+def test_scordelis_lo_facets_converge_to_the_series(roof_series):
+    rm, kl = roof_series
+    b = scordelis_lo(48)
+    # DKT's plateau from n = 32 (test_shell_membrane): 0.04 % below the Kirchhoff series
+    # (facets against the smooth theory); 0.1 % bounds it
+    dkt = solve(b.model, membrane="opt").displacement[b.node, 2]
+    assert abs(-dkt / kl - 1) < 1e-3
+    # DKMT from below: 0.25 % under the Reissner-Mindlin series at n = 48, 0.15 % at n = 96
+    # (0.015 % at n = 384, python -m benchmarks shell_membrane); 0.2 % at n = 96 bounds it
     b = scordelis_lo(96)
-    r = b.ratio(solve(b.model, membrane="opt", bending="dkmt"))
-    assert 0.995 < r < 1.0
+    dkmt = -solve(b.model, membrane="opt", bending="dkmt").displacement[b.node, 2]
+    assert 0.998 < dkmt / rm < 1.0
+    assert dkmt / kl > 1.001  # past the Kirchhoff answer: the shear flexibility is there
 
 
 def test_elastoplastic_strip_with_shear_matches_dkt_when_thin():
