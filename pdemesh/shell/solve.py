@@ -54,7 +54,9 @@ def solve(
                  equal-layer midpoint rule), ``membrane`` (a key of
                  ``native.element.MEMBRANES``, default "opt"), ``bending`` ("dkt",
                  Kirchhoff, the default; "dkmt", with transverse shear: docs/theory.md,
-                 "Transverse shear: the DKMT option"); with path="arc-length"
+                 "Transverse shear: the DKMT option"; on curved shells use it with the OPT
+                 membrane: with Allman's it is over-flexible, "Scordelis-Lo: what the
+                 converged shell gives"); with path="arc-length"
                  also ``max_steps`` (budget of increments, default 200),
                  ``desired_iterations`` (5), ``max_arc`` (largest arc over the first, 10),
                  ``psi`` (load weight of the constraint, 0: cylindrical), ``plateau`` and

@@ -21,7 +21,9 @@ field with constant tangential component on each edge (the rotated lowest-order
 Raviart-Thomas field, as in MITC3) taking the three edge values g_k. As t / l -> 0, phi -> 0
 and the element is DKT with zero shear energy. The shear response is elastic also for a
 yielding material (the J2 layers carry the in-plane stresses only). Shear correction factor
-k_s = 5/6. See docs/theory.md, "Transverse shear: the DKMT option".
+k_s = 5/6. See docs/theory.md, "Transverse shear: the DKMT option". On curved facet meshes
+pair it with the OPT membrane: with Allman's, the roof of Scordelis and Lo converges past the
+Reissner-Mindlin answer (docs/theory.md, "Scordelis-Lo: what the converged shell gives").
 """
 
 from __future__ import annotations
