@@ -6,7 +6,9 @@ Tables (``python -m benchmarks shell_membrane``):
    seconds (meshing + solve, median of repeats) per membrane (DKT bending), for OPT with the
    shear-flexible DKMT bending ("opt+dkmt") and for CalculiX S6.
 1b. Scordelis-Lo on fine meshes (n = 48 ... 256): the Kirchhoff (DKT) and Reissner-Mindlin
-   (DKMT) limits of the facet shell, one run per mesh.
+   (DKMT, with OPT and with Allman's membrane) facet shells, one run per mesh, each also
+   against the converged answer of its theory (``reference_roof``: Fourier series x
+   solve_bvp).
 2. Time to reach 1 % and 0.5 % error on Scordelis-Lo over a finer ladder of n: the first n
    whose error is below the threshold and the first n from which it stays below (over the
    ladder); against 0.3024 and against each model's own converged value (h^2 Richardson
@@ -79,14 +81,22 @@ def _backends():
 
 
 def shear_table(ns=(48, 96, 192, 256)) -> list[dict]:
-    """Scordelis-Lo on fine meshes, OPT membrane with DKT and DKMT bending (one run each)."""
-    rows = []
+    """Scordelis-Lo on fine meshes, OPT membrane with DKT and DKMT bending, and DKMT with
+    Allman's membrane (one run each); each also against the converged answer of its shell
+    theory (``reference_roof``: Kirchhoff for DKT, Reissner-Mindlin for DKMT)."""
+    from pdemesh.shell.reference_roof import scordelis_lo_deflection
+
+    series = {"dkt": scordelis_lo_deflection(shear_factor=1e3) / REF,
+              "dkmt": scordelis_lo_deflection() / REF}
+    rows = [{"n": "series", "triangles": None, "dkt ratio": series["dkt"],
+             "dkmt ratio": series["dkmt"], "allman+dkmt ratio": series["dkmt"]}]
     for n in ns:
         row = {"n": n, "triangles": 2 * n * n}
-        for be in ("opt", "opt+dkmt"):
+        for be in ("opt", "opt+dkmt", "allman+dkmt"):
             ratio, t = _scordelis(n, be, repeats=1)
-            name = be.partition("+")[2] or "dkt"
+            name = be if be.startswith("allman") else be.partition("+")[2] or "dkt"
             row[f"{name} ratio"] = ratio
+            row[f"{name} / series"] = ratio / series["dkmt" if "dkmt" in be else "dkt"]
             row[f"{name} s"] = t
         rows.append(row)
     return rows
