@@ -21,7 +21,7 @@ per odd harmonic m (cos(m pi x / L) for v, w, bt; sin for u, bx); the equilibriu
 from virtual work then give ten first-order ODEs in theta per harmonic, with symmetry at the
 crown and a free edge at theta = phi (all five edge resultants zero). The series converges
 like m^-5 (the 40th odd harmonic adds 1e-8 relative). ``shear_factor`` of 1e3 or more gives
-the Kirchhoff limit (shear strains 1e-4 of the bending ones).
+the Kirchhoff limit (the shear part of the deflection, 0.28 % at k_s = 5/6, falls to 2e-6).
 """
 
 from __future__ import annotations
