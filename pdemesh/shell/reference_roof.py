@@ -20,8 +20,10 @@ The diaphragms at x = +-L/2 (v = w = bt = 0, u free) make every field a single F
 per odd harmonic m (cos(m pi x / L) for v, w, bt; sin for u, bx); the equilibrium equations
 from virtual work then give ten first-order ODEs in theta per harmonic, with symmetry at the
 crown and a free edge at theta = phi (all five edge resultants zero). The series converges
-like m^-5 (the 40th odd harmonic adds 1e-8 relative). ``shear_factor`` of 1e3 or more gives
-the Kirchhoff limit (the shear part of the deflection, 0.28 % at k_s = 5/6, falls to 2e-6).
+like m^-5 (the 40th odd harmonic adds 1e-8 relative). A large ``shear_factor`` approaches the
+Kirchhoff limit like 1/sqrt(k_s) (the free edge's shear boundary layer, about t/sqrt(k_s)
+wide): 1e2, 1e3, 1e4 give 0.300677, 0.300625, 0.300608, which extrapolate to 0.300601;
+beyond 1e4 solve_bvp cannot resolve the layer within its node budget.
 """
 
 from __future__ import annotations
@@ -81,7 +83,8 @@ def scordelis_lo_deflection(*, shear_factor: float = 5 / 6, sanders: bool = True
 
     Defaults: the benchmark's data (R = 25, L = 50, 40 degrees, t = 0.25, E = 4.32e8,
     nu = 0, 90 per unit area) and a Reissner-Mindlin shell with k_s = 5/6. Measured: 0.301463
-    (0.99690 of MacNeal and Harder's 0.3024); with ``shear_factor=1e3`` (Kirchhoff) 0.300625.
+    (0.99690 of MacNeal and Harder's 0.3024); with ``shear_factor=1e3`` 0.300625, 8e-5 above
+    the Kirchhoff limit 0.300601.
     ``tol``: solve_bvp's relative tolerance (1e-6 and 1e-8 agree to 1e-9).
     """
     if not shear_factor > 0:
