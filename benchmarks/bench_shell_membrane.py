@@ -86,7 +86,7 @@ def shear_table(ns=(48, 96, 192, 256)) -> list[dict]:
     theory (``reference_roof``: Kirchhoff for DKT, Reissner-Mindlin for DKMT)."""
     from pdemesh.shell.reference_roof import scordelis_lo_deflection
 
-    series = {"dkt": scordelis_lo_deflection(shear_factor=1e3) / REF,
+    series = {"dkt": scordelis_lo_deflection(shear_factor=float("inf")) / REF,
               "dkmt": scordelis_lo_deflection() / REF}
     rows = [{"n": "series", "triangles": None, "dkt ratio": series["dkt"],
              "dkmt ratio": series["dkmt"], "allman+dkmt ratio": series["dkmt"]}]

@@ -182,24 +182,22 @@ def roof_series():
     from pdemesh.shell.reference_roof import scordelis_lo_deflection
 
     return (scordelis_lo_deflection(harmonics=20),
-            scordelis_lo_deflection(harmonics=20, shear_factor=1e3))
+            scordelis_lo_deflection(harmonics=20, shear_factor=np.inf))
 
 
 def test_scordelis_lo_converged_answers_of_the_two_shell_theories(roof_series):
-    # the series gives 0.301463 (Reissner-Mindlin) and 0.300625 (k_s = 1e3, 8e-5 above the
-    # Kirchhoff limit 0.300601): MacNeal and Harder's 0.3024 lies 0.31 % above the converged
-    # shear-flexible shell and 0.6 % above the Kirchhoff one (docs/theory.md, "Scordelis-Lo:
-    # what the converged shell gives")
+    # the series gives 0.301463 (Reissner-Mindlin) and 0.300601 (Kirchhoff): MacNeal and
+    # Harder's 0.3024 lies 0.31 % above the converged shear-flexible shell and 0.6 % above
+    # the Kirchhoff one (docs/theory.md, "Scordelis-Lo: what the converged shell gives")
     rm, kl = (v / 0.3024 for v in roof_series)
     assert 0.9965 < rm < 0.9973 and 0.9937 < kl < 0.9945
-    assert 2.5e-3 < rm / kl - 1 < 3.1e-3  # transverse shear: +0.28 % over k_s = 1e3
+    assert 2.6e-3 < rm / kl - 1 < 3.2e-3  # transverse shear: +0.29 %
 
 
 def test_scordelis_lo_facets_converge_to_the_series(roof_series):
     rm, kl = roof_series
     b = scordelis_lo(48)
-    # DKT's plateau from n = 32 (test_shell_membrane): 0.04 % below the k_s = 1e3 series, 0.02 %
-    # below the Kirchhoff limit
+    # DKT's plateau from n = 32 (test_shell_membrane): 0.02 % below the Kirchhoff series
     # (facets against the smooth theory); 0.1 % bounds it
     dkt = solve(b.model, membrane="opt").displacement[b.node, 2]
     assert abs(-dkt / kl - 1) < 1e-3

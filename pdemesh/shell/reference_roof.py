@@ -22,8 +22,9 @@ from virtual work then give ten first-order ODEs in theta per harmonic, with sym
 crown and a free edge at theta = phi (all five edge resultants zero). The series converges
 like m^-5 (the 40th odd harmonic adds 1e-8 relative). A large ``shear_factor`` approaches the
 Kirchhoff limit like 1/sqrt(k_s) (the free edge's shear boundary layer, about t/sqrt(k_s)
-wide): 1e2, 1e3, 1e4 give 0.300677, 0.300625, 0.300608, which extrapolate to 0.300601;
-beyond 1e4 solve_bvp cannot resolve the layer within its node budget.
+wide): 1e2, 1e3, 1e4 give 0.300677, 0.300625, 0.300608. ``shear_factor=inf`` returns that
+extrapolation from 1e3 and 1e4, 0.300601 (beyond 1e4 solve_bvp cannot resolve the layer
+within its node budget).
 """
 
 from __future__ import annotations
@@ -83,14 +84,19 @@ def scordelis_lo_deflection(*, shear_factor: float = 5 / 6, sanders: bool = True
 
     Defaults: the benchmark's data (R = 25, L = 50, 40 degrees, t = 0.25, E = 4.32e8,
     nu = 0, 90 per unit area) and a Reissner-Mindlin shell with k_s = 5/6. Measured: 0.301463
-    (0.99690 of MacNeal and Harder's 0.3024); with ``shear_factor=1e3`` 0.300625, 8e-5 above
-    the Kirchhoff limit 0.300601.
+    (0.99690 of MacNeal and Harder's 0.3024); the Kirchhoff limit (``shear_factor=inf``,
+    extrapolated as a + c / sqrt(k_s) from k_s = 1e3 and 1e4) 0.300601.
     ``tol``: solve_bvp's relative tolerance (1e-6 and 1e-8 agree to 1e-9).
     """
     if not shear_factor > 0:
         raise ValueError(f"shear_factor must be > 0, got {shear_factor}")
     if int(harmonics) != harmonics or harmonics < 1:
         raise ValueError(f"harmonics must be an integer >= 1, got {harmonics}")
+    if np.isinf(shear_factor):  # Kirchhoff: a + c / sqrt(k_s) through k_s = 1e3 and 1e4
+        kw = dict(sanders=sanders, harmonics=harmonics, tol=tol, R=R, L=L,
+                  half_angle_deg=half_angle_deg, t=t, E=E, load=load)
+        lo, hi = (scordelis_lo_deflection(shear_factor=k, **kw) for k in (1e3, 1e4))
+        return float((hi * 1e2 - lo * np.sqrt(1e3)) / (1e2 - np.sqrt(1e3)))
     data = dict(R=R, L=L, phi=np.deg2rad(half_angle_deg), t=t, E=E, load=load,
                 ks=shear_factor, sanders=sanders, tol=tol)
     return float(sum(_harmonic(m, **data) for m in range(1, 2 * int(harmonics), 2)))
