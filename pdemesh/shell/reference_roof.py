@@ -12,7 +12,7 @@ w outward, nu = 0 here as in the benchmark:
 - eps_x = u,x; eps_t = (v,t + w)/R; gam_xt = v,x + u,t/R;
 - kap_x = bx,x; kap_t = bt,t/R; kap_xt = bt,x + bx,t/R + (v,x - u,t/R)/(2R) (Sanders' term,
   ``sanders=True``: without it a rigid rotation about the normal strains the shell, and the
-  Kirchhoff limit comes out 0.76 % too flexible);
+  Kirchhoff limit comes out 0.7 % too flexible, 0.3028 against 0.3006);
 - gam_xz = bx + w,x; gam_tz = bt + (w,t - v)/R;
 - N = E t eps, N_xt = G t gam_xt, M = D kap, M_xt = D (1 - nu)/2 kap_xt, Q = k_s G t gam.
 
@@ -36,7 +36,7 @@ __all__ = ["scordelis_lo_deflection"]
 
 
 def _harmonic(m, *, R, L, phi, t, E, load, ks, sanders, tol):
-    """Vertical free-edge deflection (downwards, m) at midspan of harmonic m (odd)."""
+    """Vertical free-edge deflection at midspan (downwards, units of R) of harmonic m (odd)."""
     C, D, G = E * t, E * t**3 / 12, E / 2  # nu = 0
     S = ks * G * t
     a = m * np.pi / L
