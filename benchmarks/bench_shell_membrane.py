@@ -28,6 +28,7 @@ from __future__ import annotations
 import os
 import shutil
 import time
+import warnings
 
 from benchmarks.common import measure, print_table
 from pdemesh.shell import verification, verification_membrane
@@ -93,7 +94,9 @@ def shear_table(ns=(48, 96, 192, 256)) -> list[dict]:
     for n in ns:
         row = {"n": n, "triangles": 2 * n * n}
         for be in ("opt", "opt+dkmt", "allman+dkmt"):
-            ratio, t = _scordelis(n, be, repeats=1)
+            with warnings.catch_warnings():  # allman+dkmt warns that it is over-flexible here:
+                warnings.simplefilter("ignore", UserWarning)  # this table shows by how much
+                ratio, t = _scordelis(n, be, repeats=1)
             name = be if be.startswith("allman") else be.partition("+")[2] or "dkt"
             row[f"{name} ratio"] = ratio
             row[f"{name} / series"] = ratio / series["dkmt" if "dkmt" in be else "dkt"]

@@ -218,3 +218,19 @@ def test_elastoplastic_strip_with_shear_matches_dkt_when_thin():
     assert r0.converged and r1.converged and r1.plastic_strain.max() > 1e-3
     w0, w1 = r0.displacement[b.node, 2], r1.displacement[b.node, 2]
     assert abs(w1 / w0 - 1) < 1e-3  # measured 1.0e-4
+
+
+def test_allman_with_dkmt_warns_on_curved_shells():
+    """Allman + DKMT overshoots the converged roof (docs/theory.md, "Scordelis-Lo: what the
+    converged shell gives"): building it on a curved mesh warns; OPT + DKMT and a flat plate
+    (where the combination is sound: coplanar facets, no drilling-bending coupling) do not."""
+    import warnings
+
+    roof = scordelis_lo(4).model
+    with pytest.warns(UserWarning, match="over-flexible on curved shells"):
+        ShellElements(roof, membrane="allman", bending="dkmt")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        ShellElements(roof, membrane="opt", bending="dkmt")
+        ShellElements(roof, membrane="allman", bending="dkt")
+        ShellElements(ss_plate(4, 0.1)[0], membrane="allman", bending="dkmt")

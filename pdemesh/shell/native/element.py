@@ -16,6 +16,7 @@ element".
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass
 from functools import cached_property
 
@@ -27,6 +28,11 @@ from .bending_dkmt import dkmt
 from .frames import GAUSS_L, GAUSS_W, element_frames
 from .membrane import allman
 from .membrane_opt import opt
+
+CURVED_ALLMAN_DKMT = (
+    "bending='dkmt' with membrane='allman' is over-flexible on curved shells (the Scordelis-Lo "
+    "roof ends 0.24 % past the converged answer at n = 384); use membrane='opt', the default "
+    "(docs/theory.md, \"Scordelis-Lo: what the converged shell gives\")")
 
 MEMBRANE_LOCAL = np.array([0, 1, 5])  # (u, v, rz) inside a node's 6 local dofs
 BENDING_LOCAL = np.array([2, 3, 4])  # (w, rx, ry)
@@ -117,6 +123,8 @@ class ShellElements:
         self.m = m = len(tri)
         R, xy, area = element_frames(nodes, tri)
         self.R, self.xy, self.area = R, xy, area
+        if membrane == "allman" and bending == "dkmt" and np.ptp(R[:, 2], axis=0).max() > 1e-8:
+            warnings.warn(CURVED_ALLMAN_DKMT, UserWarning, stacklevel=2)
         self.t = model.element_thickness()
         mat = model.material
         self._G = mat.E / (2 * (1 + mat.nu))
