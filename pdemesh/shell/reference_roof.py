@@ -92,11 +92,13 @@ def scordelis_lo_deflection(*, shear_factor: float = 5 / 6, sanders: bool = True
         raise ValueError(f"shear_factor must be > 0, got {shear_factor}")
     if int(harmonics) != harmonics or harmonics < 1:
         raise ValueError(f"harmonics must be an integer >= 1, got {harmonics}")
-    if np.isinf(shear_factor):  # Kirchhoff: a + c / sqrt(k_s) through k_s = 1e3 and 1e4
-        kw = dict(sanders=sanders, harmonics=harmonics, tol=tol, R=R, L=L,
-                  half_angle_deg=half_angle_deg, t=t, E=E, load=load)
-        lo, hi = (scordelis_lo_deflection(shear_factor=k, **kw) for k in (1e3, 1e4))
-        return float((hi * 1e2 - lo * np.sqrt(1e3)) / (1e2 - np.sqrt(1e3)))
     data = dict(R=R, L=L, phi=np.deg2rad(half_angle_deg), t=t, E=E, load=load,
-                ks=shear_factor, sanders=sanders, tol=tol)
-    return float(sum(_harmonic(m, **data) for m in range(1, 2 * int(harmonics), 2)))
+                sanders=sanders, tol=tol)
+
+    def series(ks: float) -> float:
+        return float(sum(_harmonic(m, ks=ks, **data) for m in range(1, 2 * int(harmonics), 2)))
+
+    if np.isinf(shear_factor):  # Kirchhoff: a + c / sqrt(k_s) through k_s = 1e3 and 1e4
+        lo, hi = series(1e3), series(1e4)
+        return (hi * 1e2 - lo * np.sqrt(1e3)) / (1e2 - np.sqrt(1e3))
+    return series(shear_factor)

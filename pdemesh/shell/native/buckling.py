@@ -342,7 +342,7 @@ def rayleigh_ritz(model: ShellModel, modes: np.ndarray, *, membrane: str = DEFAU
     st = _PreBuckling(model, membrane, reverse=False, bending=bending)
     st.F.close()
     full = modes.reshape(len(modes), -1)
-    full = np.where(np.isin(np.arange(st.ndof), st.free), full, 0.0)  # free-dof projection
+    full = np.where(st.asm.is_free, full, 0.0)  # free-dof projection
     V = full[:, st.free].T  # (n_free, k)
     Kr, Gr = V.T @ (st.K @ V), -projected_geometric(st.el, st.N, full)
     mu, _ = sla.eigh(Gr, Kr)  # K v = lambda G v  <=>  G v = (1 / lambda) K v

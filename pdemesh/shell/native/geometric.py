@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..model import Material
+from ..model import DOF_PER_NODE, Material
 from .plasticity import plane_stress_C
 
 
@@ -79,6 +79,6 @@ def projected_geometric(el, N: np.ndarray, V: np.ndarray) -> np.ndarray:
     projection.
     """
     H = corner_matrix(el.xy, el.area, N)
-    corners = el.dofs[:, ::6]  # (m, 3) the dof of each corner's x translation
+    corners = el.dofs[:, ::DOF_PER_NODE]  # (m, 3) the dof of each corner's x translation
     T = V[:, corners[..., None] + np.arange(3)]  # (k, m, 3 corners, 3 components)
     return np.einsum("mab,kmai,lmbi->kl", H, T, T, optimize=True)
