@@ -13,9 +13,12 @@ from .evaluator import EvaluationRecord, Evaluator, Status
 from .fd import fd_derivatives
 from .kkt import kkt_residual
 from .problem import Problem
+from .restore import MAX_VIOLATION, project
 from .result import Result
 
 __all__ = ["Session", "Outcome"]
+
+PROJECT_STATIONARITY = 0.3  # projections start from stationarity <= this x kkt_tol
 
 
 @dataclass
@@ -57,6 +60,8 @@ class Session:
         self.last_good: EvaluationRecord | None = None  # last ok iterate
         self.best_iterate_f = np.inf
         self.t0 = time.perf_counter()
+        self.n_projections = 0  # feasibility projections tried (stop_point)
+        self._projected_at = np.inf  # violation of the last projection that did not pass
         evaluator.add_listener(self._track)
 
     # ---- evaluation ----------------------------------------------------------------------
@@ -129,6 +134,41 @@ class Session:
         <= tol; the same test for every backend (``finish`` reports it)."""
         return bool(rec.ok and rec.max_violation <= self.feas_tol and kkt is not None
                     and kkt.stationarity <= self.kkt_tol and kkt.complementarity <= self.tol)
+
+    def stop_point(self, rec: EvaluationRecord, g, Je, Ji, *,
+                   projection: bool = False) -> EvaluationRecord | None:
+        """The point a backend may stop at, or None: ``rec`` when it passes the kit's test.
+
+        With ``projection=True`` (the augmented-Lagrangian backends), a ``rec`` that is
+        stationary but infeasible is projected onto its active constraints
+        (``restore.project``), and the projected point is returned if it passes the test (one
+        FD gradient there). Stationary here means stationarity <= ``PROJECT_STATIONARITY``
+        kkt_tol: a tenfold margin, because the objective error grows like its square and a
+        point in mid-search is less settled than one that ends a subproblem (HS071 with
+        scipy-bfgs-al: 4e-5 relative without the margin). Infeasible means a violation in
+        (feas_tol, ``restore.MAX_VIOLATION``]; the complementarity of a violated inequality
+        is its violation times its multiplier, so it is judged after the step. A projection
+        that does not pass is retried only from a point at least three times less
+        infeasible. The check costs no evaluation when rec has its derivatives.
+        """
+        kkt = self.kkt(rec, g, Je, Ji)
+        if self.passes(rec, kkt):
+            return rec
+        v = rec.max_violation
+        if not (projection and rec.ok and self.feas_tol < v <= MAX_VIOLATION
+                and v <= self._projected_at / 3
+                and kkt.stationarity <= PROJECT_STATIONARITY * self.kkt_tol):
+            return None
+        self.n_projections += 1
+        self._projected_at = v
+        new = project(self, rec, Je, Ji, kkt.mu_ineq)
+        if new is None:
+            return None
+        try:
+            new, g2, Je2, Ji2 = self.derivatives(new.x)
+        except PointFailed:
+            return None
+        return new if self.passes(new, self.kkt(new, g2, Je2, Ji2)) else None
 
     # ---- result --------------------------------------------------------------------------
     def finish(self, outcome: Outcome) -> Result:

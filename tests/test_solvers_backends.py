@@ -109,26 +109,30 @@ def test_augmented_lagrangian_is_blind_to_constraint_scale(backend):
     See docs/theory.md, "Constraint scaling in the augmented-Lagrangian backends".
 
     HS035's inequality made 1000 times steeper has the same optimum. Scaled, both AL backends
-    find it with less than twice the work on the original (measured 1.57x for scipy-bfgs-al,
-    296 / 188 evaluations, and 1.88x for NLopt, 240 / 128, both stopping at the kit's test:
-    bound 2x). Unscaled, the steep penalty costs scipy-bfgs-al 5.2x the evaluations and makes
+    find it with less than twice the work on the original (measured 1.10x for scipy-bfgs-al,
+    184 / 168 evaluations, and 1.47x for NLopt, 212 / 144, both stopping at the kit's test:
+    bound 2x). Unscaled, the steep penalty costs scipy-bfgs-al 5.0x the evaluations and makes
     NLopt miss the tolerance, so the last assertion (3x or a failure) discriminates.
     """
     case = hs_problem("HS035")
-    plain = solvers.minimize(case.problem, backend)
-    steep = solvers.minimize(_steep(case, 1e3), backend)
+    # without the final feasibility projection, which shortens the plain run more than the
+    # steep one (NLopt: 92 against 144 evaluations) and is not what this test measures
+    plain = solvers.minimize(case.problem, backend, projection=False)
+    steep = solvers.minimize(_steep(case, 1e3), backend, projection=False)
     assert steep.success and case.f_error(steep.fun) <= 1e-6, steep
     assert steep.n_evaluations <= 2.0 * plain.n_evaluations
-    off = solvers.minimize(_steep(case, 1e3), backend, scaling="none")
+    off = solvers.minimize(_steep(case, 1e3), backend, scaling="none", projection=False)
     assert off.n_evaluations > 3.0 * plain.n_evaluations or not off.success
 
 
-@pytest.mark.parametrize("backend", ["nlopt-auglag", "casadi-ipopt"])
+@pytest.mark.parametrize("backend", ["scipy-bfgs-al", "nlopt-auglag", "casadi-ipopt"])
 @pytest.mark.parametrize("name", ["HS035", "HS071"])
 def test_backend_stops_at_the_kits_convergence_test(name, backend):
-    """NLopt's xtol and IPOPT's tol (0.01 tol) polish far past the test every backend is judged
-    by. Evaluations when they stop at the first point that passes it, against finishing:
-    NLopt HS035 128 / 236, HS071 410 / 490; IPOPT HS035 39 / 159, HS071 40 / 127.
+    """NLopt's xtol, IPOPT's tol (0.01 tol) and the last subproblem of scipy-bfgs-al (solved to
+    a hundredth of kkt_tol) polish past the test every backend is judged by. Evaluations when
+    they stop at the first point that passes it (for the AL backends with the feasibility
+    projection), against finishing: NLopt HS035 92 / 196, HS071 266 / 505; IPOPT HS035 39 /
+    159, HS071 40 / 127; scipy-bfgs-al HS035 168 / 188, HS071 230 / 275.
     ``stop_at_test`` (the default) stops there, ``False`` lets the backend finish."""
     case = hs_problem(name)
     early = solvers.minimize(case.problem, backend)
@@ -139,3 +143,39 @@ def test_backend_stops_at_the_kits_convergence_test(name, backend):
     # the point it stops at passes the same test finish() applies (success above) and is
     # within the suite's objective tolerance (1e-6 relative, tests/test_hock_schittkowski)
     assert case.f_error(early.fun) <= 1e-6 * max(1.0, abs(case.f_star))
+
+
+@pytest.mark.parametrize("backend", ["scipy-bfgs-al", "nlopt-auglag"])
+def test_feasibility_projection_ends_the_augmented_lagrangian_sooner(backend):
+    """An AL iterate can be stationary long before its multipliers make it feasible; the
+    projection onto the active constraints (solvers/restore.py) stops it there. HS071:
+    NLopt 266 against 450 evaluations, scipy-bfgs-al 230 against 270; both within the suite's
+    objective tolerance (1e-6 relative)."""
+    case = hs_problem("HS071")
+    fast = solvers.minimize(case.problem, backend)
+    slow = solvers.minimize(case.problem, backend, projection=False)
+    assert fast.success and "after a feasibility projection" in fast.message, fast
+    assert "projection" not in slow.message, slow
+    assert fast.n_evaluations < 0.9 * slow.n_evaluations
+    assert case.f_error(fast.fun) <= 1e-6 * max(1.0, abs(case.f_star))
+
+
+def test_projection_lands_on_the_active_constraints_near_the_point():
+    """restore.project from a point of HS071 moved off its equality (sum of squares = 40) and
+    its active product constraint (x1 x2 x3 x4 >= 25): the chord steps reach feas_tol / 10 and
+    move x by about the violation over the constraint slope, not more; the bound x1 = 1 stays."""
+    from solvers.evaluator import Evaluator
+    from solvers.restore import project
+    from solvers.session import Session
+
+    case = hs_problem("HS071")
+    pb = case.problem
+    sess = Session(pb, Evaluator(pb), backend="test")
+    x0 = case.x_star * np.array([1.0, 1.0 + 1e-4, 1.0 - 2e-4, 1.0 + 1e-4])
+    rec, g, Je, Ji = sess.derivatives(x0)
+    assert rec.max_violation > 1e-4
+    kkt = sess.kkt(rec, g, Je, Ji)
+    new = project(sess, rec, Je, Ji, kkt.mu_ineq)
+    assert new is not None and new.max_violation <= 0.1 * sess.feas_tol
+    assert new.x[0] == x0[0]  # on its lower bound: held
+    assert np.max(np.abs(new.x - x0)) <= 10 * rec.max_violation

@@ -3,14 +3,26 @@
 Options: ``local`` = 'LD_LBFGS' (default), 'LD_SLSQP' or 'LN_BOBYQA' (derivative-free);
 ``variant`` = 'AUGLAG' (all constraints penalised) or 'AUGLAG_EQ' (only equalities penalised,
 inequalities passed to the local optimiser: needs LD_SLSQP). The local optimiser gets its own
-stopping rules (local_xtol_rel 1e-8, local_ftol_rel 1e-10, local_maxeval 200: each subproblem
-is solved only to what FD gradients support, not to 1e-14); the outer AUGLAG stops on
+stopping rules (local_xtol_rel 1e-5, local_ftol_rel 1e-6 for the gradient-based LD_ ones,
+1e-8 / 1e-10 for LN_BOBYQA, which has no gradient to stop it otherwise; local_maxeval 200):
+each subproblem
+is solved only as far as the next multiplier update needs, because the kit's test, not the
+subproblem, decides convergence. With the earlier 1e-8 / 1e-10, LD_LBFGS spent up to 28 calls
+(196 evaluations) creeping along one subproblem of the default container study at a constant
+violation; on a 3k-triangle variant of that study 1e-6 / 1e-5 took 330 evaluations to the
+kit's test against 812, and every Hock-Schittkowski case still meets the suite's 1e-6
+(HS071 266 against 291 evaluations, HS015 222 against 230). The outer AUGLAG stops on
 xtol_rel 1e-7 / ftol_rel 1e-10 between feasible iterates; constraint tolerances are feas_tol / 10.
 With ``stop_at_test=True`` (the default) it also stops at the first objective call with gradient
 whose point passes the kit's convergence test (violation, stationarity, complementarity: the
 test every backend is judged by, ``Session.passes``), instead of polishing on to its own xtol:
 in a logged run of the default container study without it, the first point that passed was
-evaluation 637 of 805.
+evaluation 637 of 805. With ``projection=True`` (the default for ``variant="AUGLAG"``) a
+call whose point is stationary but not yet feasible is projected onto its active constraints
+and stops there if the projected point passes (``Session.stop_point``,
+``solvers/restore.py``). AUGLAG_EQ leaves the inequalities to SLSQP, which keeps them
+feasible itself; there the projection is off by default (on HS071 it stopped SLSQP at an
+objective 2e-6 relative above the optimum, outside the suite's 1e-6).
 
 Constraint scaling (``scaling="gradient"``, the default; ``"none"`` switches it off): NLopt
 sees w_j c_j with w_j = min(1, |grad f|_inf / |grad c_j|_inf) at the start point, the rule of
@@ -52,9 +64,9 @@ class _OnBoxSide(Exception):
 class _PassedTest(Exception):
     """Raised in the objective when its point passes the kit's convergence test."""
 
-    def __init__(self, x):
+    def __init__(self, x, projected: bool = False):
         super().__init__("passed the kit's convergence test")
-        self.x = x
+        self.x, self.projected = x, projected
 
 
 _LOCALS = {"LD_LBFGS": nlopt.LD_LBFGS, "LD_SLSQP": nlopt.LD_SLSQP, "LN_BOBYQA": nlopt.LN_BOBYQA}
@@ -74,16 +86,24 @@ def result_name(code: int) -> str:
     return f"{names.get(code, 'code')} ({code})"
 
 def solve(session: Session, *, local: str = "LD_LBFGS", variant: str | None = None,
-          xtol_rel: float = 1e-7, ftol_rel: float = 1e-10, local_xtol_rel: float = 1e-8,
-          local_ftol_rel: float = 1e-10, local_maxeval: int = 200,
+          xtol_rel: float = 1e-7, ftol_rel: float = 1e-10, local_xtol_rel: float | None = None,
+          local_ftol_rel: float | None = None, local_maxeval: int = 200,
           local_fallback: str | None = "LD_SLSQP", max_restarts: int = 10,
           box_side_calls: int = 3, scaling: str = "gradient",
-          stop_at_test: bool = True, max_failures: int = 20) -> Outcome:
+          stop_at_test: bool = True, projection: bool | None = None,
+          max_failures: int = 20) -> Outcome:
     if local not in _LOCALS:
         raise ValueError(f"local must be one of {', '.join(_LOCALS)}, got {local!r}")
     pb = session.problem
     if variant is None:
         variant = "AUGLAG_EQ" if local == "LD_SLSQP" else "AUGLAG"
+    gradient_based = local.startswith("LD_")
+    if local_xtol_rel is None:
+        local_xtol_rel = 1e-5 if gradient_based else 1e-8
+    if local_ftol_rel is None:
+        local_ftol_rel = 1e-6 if gradient_based else 1e-10
+    if projection is None:
+        projection = variant == "AUGLAG"
     if variant not in ("AUGLAG", "AUGLAG_EQ"):
         raise ValueError(f"variant must be 'AUGLAG' or 'AUGLAG_EQ', got {variant!r}")
     if variant == "AUGLAG_EQ" and local != "LD_SLSQP" and pb.n_ineq:
@@ -126,8 +146,10 @@ def solve(session: Session, *, local: str = "LD_LBFGS", variant: str | None = No
             if grad.size > 0:
                 grad[:] = g
             session.iterate(z)
-            if stop_at_test and g is not None and session.passes(rec, session.kkt(rec, g, Je, Ji)):
-                raise _PassedTest(np.array(z, dtype=float))
+            if stop_at_test and g is not None:
+                hit = session.stop_point(rec, g, Je, Ji, projection=projection)
+                if hit is not None:
+                    raise _PassedTest(np.array(hit.x, dtype=float), hit is not rec)
             slack = 1e-8 * (1.0 + np.abs(z))
             if (box_lo & (z - lo <= slack)).any() or (box_hi & (hi - z <= slack)).any():
                 on_side[0] += 1
@@ -187,8 +209,9 @@ def solve(session: Session, *, local: str = "LD_LBFGS", variant: str | None = No
                                + (f" after {restart} restarts" if restart else ""), 0, code > 0)
             except Exception as exc:  # ForcedStop, RoundoffLimited, generic NLopt failure
                 if stash and isinstance(stash[0], _PassedTest):
+                    how = " after a feasibility projection" if stash[0].projected else ""
                     return Outcome(stash[0].x, f"NLopt {variant}/{used} stopped at the kit's "
-                                   "convergence test", 0, True)
+                                   f"convergence test{how}", 0, True)
                 if stash and isinstance(stash[0], _OnBoxSide):
                     return Outcome(stash[0].x, f"NLopt {variant}/{used} stopped on a step-back "
                                    "box side", 0, False)

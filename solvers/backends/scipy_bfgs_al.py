@@ -33,6 +33,11 @@ no bound is finite and ``inner="BFGS"``):
   convergence test (``solvers/kkt.py``), nothing tighter (feasibility alone never stops it).
   With a tenth of both, as before, the light container study spent its last 231 of 826
   evaluations after its iterates were feasible at the optimum's mass.
+- with ``stop_at_test=True`` (the default) the kit's test itself (``Session.passes``, with
+  its least-squares multipliers) is also applied at every inner iterate, where L-BFGS-B has
+  just taken the FD derivatives (no evaluation), so that the last subproblem is not solved
+  to omega (a hundredth of kkt_tol) once its iterate already passes: in a logged run of the
+  default container study the first inner iterate that passed was evaluation 469 of 742.
 """
 
 from __future__ import annotations
@@ -47,6 +52,14 @@ from ..stepback import run_guarded
 NAME = "scipy-bfgs-al"
 
 
+class _PassedTest(Exception):
+    """Raised in the inner callback when its iterate passes the kit's convergence test."""
+
+    def __init__(self, x, projected: bool = False):
+        super().__init__("passed the kit's convergence test")
+        self.x, self.projected = x, projected
+
+
 def _proj_grad(x, grad, lo, hi):
     """Projected gradient (L-BFGS-B's measure): x - P(x - grad) with the box [lo, hi]."""
     return x - np.clip(x - grad, lo, hi)
@@ -56,7 +69,8 @@ def solve(session: Session, *, inner: str = "L-BFGS-B", max_outer: int = 40,
           inner_maxiter: int = 1000, rho0: float | None = None, rho_factor: float = 10.0,
           reduction: float = 0.25, rho_max: float = 1e12, first_step: float = 0.1,
           ls_multipliers: bool = True, inner_ftol: float = 1e-15, maxls: int = 20,
-          scaling: str = "gradient", max_failures: int = 20) -> Outcome:
+          scaling: str = "gradient", stop_at_test: bool = True, projection: bool = True,
+          max_failures: int = 20) -> Outcome:
     check_scaling(scaling)
     pb = session.problem
     st = {"lam": np.zeros(pb.n_eq), "mu": np.zeros(pb.n_ineq), "rho": rho0, "V": np.inf,
@@ -134,10 +148,23 @@ def solve(session: Session, *, inner: str = "L-BFGS-B", max_outer: int = 40,
             else:
                 opts.update(gtol=omega * s / sigma)
                 kw = {}
-            res = minimize(fun, np.zeros_like(xk), jac=True, method=method,
-                           callback=lambda zk, to_x=to_x: session.iterate(
-                               to_x(zk), outer=st["outer"], rho=st["rho"]),
-                           options=opts, **kw)
+            def callback(zk, to_x=to_x):
+                xi = to_x(zk)
+                session.iterate(xi, outer=st["outer"], rho=st["rho"])
+                if stop_at_test and constrained:
+                    rec, g, Je, Ji = session.derivatives(xi)  # cached: taken by fun at zk
+                    hit = session.stop_point(rec, g, Je, Ji, projection=projection)
+                    if hit is not None:
+                        raise _PassedTest(np.array(hit.x, dtype=float), hit is not rec)
+
+            try:
+                res = minimize(fun, np.zeros_like(xk), jac=True, method=method,
+                               callback=callback, options=opts, **kw)
+            except _PassedTest as done:
+                how = ", after a feasibility projection" if done.projected else ""
+                return Outcome(done.x, f"augmented Lagrangian ({method}) stopped at the kit's "
+                               f"convergence test in outer iteration {st['outer'] + 1} "
+                               f"(rho={st['rho']:.3g}{how})", 0, True)
             x = np.clip(to_x(res.x), lo, hi)
             move = float(np.max(np.abs(x - xk), initial=0.0))
             st["step"] = float(np.clip(move, 1e-4 * st["s0"], st["s0"]))
