@@ -50,8 +50,9 @@ def test_probes_take_their_factors_from_the_base_modes(model):
 
 
 def test_probe_without_cached_base_modes_gives_the_same_bits(model):
-    """A worker process that did not evaluate the base point recomputes its modes the same way:
-    the probe's value does not depend on which process evaluated what."""
+    """A worker process that did not evaluate the base point recomputes its modes (and its
+    factorised stiffness) the same way: the probe's value does not depend on which process
+    evaluated what."""
     x = model.x0 + 0.001
     probe = x.copy()
     probe[0] += 1e-8
@@ -60,6 +61,12 @@ def test_probe_without_cached_base_modes_gives_the_same_bits(model):
     model._modes.clear()
     b = model.evaluate(probe, base=x)[3]["buckling_factor"]
     assert a == b
+    # nor on whether the base point's factorised stiffness was kept (BaseStiffness)
+    s = model.evaluate(probe, base=x)[3]["stress"]
+    model._modes.clear()
+    model._keep_stiffness(x, None)
+    again = model.evaluate(probe, base=x)[3]
+    assert again["buckling_factor"] == a and again["stress"] == s
 
 
 @pytest.mark.slow

@@ -431,3 +431,35 @@ def test_projected_geometric_equals_the_assembled_projection():
     got = projected_geometric(el, N, V)
     np.testing.assert_allclose(got, ref, rtol=0, atol=1e-12 * np.abs(ref).max())
     np.testing.assert_allclose(got, got.T, rtol=0, atol=1e-14 * np.abs(ref).max())
+
+
+def test_base_stiffness_solves_probes_as_their_own_factorisation_would():
+    """FD probes solve K u = f with the base design's factor (BaseStiffness: iterative
+    refinement, docs/theory.md "Linear buckling"). A probe a 1e-8 step away gets the factors
+    and the displacements of its own factorisation to round-off (displacements 1e-9 relative:
+    a direct solve itself leaves ~1e-11 here); a design 50 % thicker is refused by the
+    refinement and factorised afresh, still right. ``buckle(keep_stiffness=True)`` hands out
+    the same factor as a BaseStiffness built from the model (same bits in the probe)."""
+    from pdemesh.shell.native.buckling import BaseStiffness, rayleigh_ritz
+
+    base = _cup()
+    modes = buckle(base, n_modes=4).modes
+    kept = buckle(base, n_modes=4, keep_stiffness=True).stiffness
+    built = BaseStiffness(base)
+    try:
+        assert isinstance(kept, BaseStiffness)
+        for scale in (1 + 1e-8, 1.5):
+            probe = replace(base, thickness=base.thickness * scale)
+            lam0, pre0 = rayleigh_ritz(probe, modes)
+            lam1, pre1 = rayleigh_ritz(probe, modes, base=built)
+            lam2, pre2 = rayleigh_ritz(probe, modes, base=kept)
+            np.testing.assert_allclose(lam1, lam0, rtol=1e-12)
+            u0 = pre0.displacement
+            assert np.linalg.norm(pre1.displacement - u0) <= 1e-9 * np.linalg.norm(u0)
+            assert np.array_equal(pre2.displacement, pre1.displacement)
+            np.testing.assert_array_equal(lam2, lam1)
+        K = sp.identity(built.shape[0] + 6, format="csr")
+        assert built.solve(K, np.arange(built.shape[0] + 6), np.ones(K.shape[0])) is None
+    finally:
+        kept.close()
+        built.close()

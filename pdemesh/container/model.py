@@ -126,6 +126,7 @@ class ContainerModel(Model):
         self.limit = stress_limit(self.spec)
         self.uses_base = self.spec.buckling_min is not None and self.backend == "native"
         self._modes: dict = {}  # design bytes -> buckling modes (FD probes reuse them)
+        self._stiffness = None  # (design bytes, BaseStiffness) of the latest FD base point
         if self.backend == "calculix":
             self.ccx = calculix_path(self.spec.ccx, cfg.source)
         self.mesh_spec = cfg.mesh if n_triangles is None else cfg.with_mesh(
@@ -315,14 +316,20 @@ class ContainerModel(Model):
             from pdemesh.shell.native.buckling import rayleigh_ritz
 
             modes = self._base_modes(np.asarray(base, float))
-            lam, pre = rayleigh_ritz(model, modes, membrane=self.spec.membrane)
+            lam, pre = rayleigh_ritz(model, modes, membrane=self.spec.membrane,
+                                     base=self._base_stiffness(np.asarray(base, float)))
             b = BucklingResult(lam, modes[: len(lam)], time.perf_counter() - t1,
                                message="Rayleigh-Ritz on the base point's modes",
                                prebuckling=pre)
         else:
+            keep = backend == "native" and x is not None
+            if keep:
+                options["keep_stiffness"] = True
             b = buckle(model, n_modes=self.spec.buckling_modes, backend=backend, **options)
-            if backend == "native" and x is not None:
+            if keep:
                 self._remember_modes(np.asarray(x, float), b.modes)
+                self._keep_stiffness(np.asarray(x, float), b.stiffness)
+                b.stiffness = None
         info["buckling_from_base"] = bool(probe)
         lam = np.asarray(b.load_factors, float)
         if lam.size == 0:
@@ -344,6 +351,26 @@ class ContainerModel(Model):
         while len(self._modes) > MODE_CACHE:
             self._modes.pop(next(iter(self._modes)))
 
+    def _keep_stiffness(self, x: np.ndarray, stiffness) -> None:
+        """Keep the factorised stiffness of base point x (one at a time: a gradient's probes
+        share their base), closing the one before."""
+        if self._stiffness is not None:
+            self._stiffness[1].close()
+        self._stiffness = None if stiffness is None else (x.tobytes(), stiffness)
+
+    def _base_stiffness(self, base: np.ndarray):
+        """The factorised stiffness of design ``base`` (``native.buckling.BaseStiffness``) for
+        its FD probes' linear solves: the one its own evaluation kept, else factorised now
+        (the same matrix on the same ordering, so the same numbers)."""
+        from pdemesh.shell.native.buckling import BaseStiffness
+
+        if self._stiffness is None or self._stiffness[0] != base.tobytes():
+            d = self.design(base)
+            wall = self.wall_mesh(d.surface)
+            model = self.shell_model(wall, self.element_thickness(d.values, wall.n_triangles))
+            self._keep_stiffness(base, BaseStiffness(model, self.spec.membrane))
+        return self._stiffness[1]
+
     def _base_modes(self, base: np.ndarray) -> np.ndarray:
         """The buckling modes of design ``base`` (cached, else computed as its evaluation
         computes them)."""
@@ -354,9 +381,11 @@ class ContainerModel(Model):
             d = self.design(base)
             wall = self.wall_mesh(d.surface)
             model = self.shell_model(wall, self.element_thickness(d.values, wall.n_triangles))
-            modes = buckle(model, n_modes=self.spec.buckling_modes, backend="native",
-                           membrane=self.spec.membrane, count_negative=False).modes
+            b = buckle(model, n_modes=self.spec.buckling_modes, backend="native",
+                       membrane=self.spec.membrane, count_negative=False, keep_stiffness=True)
+            modes = b.modes
             self._remember_modes(base, modes)
+            self._keep_stiffness(base, b.stiffness)
         return modes
 
     def wall_mesh(self, surface, mesh: SurfaceMesh | None = None) -> SurfaceMesh:

@@ -187,6 +187,8 @@ class BucklingResult:
                   ``buckle(model, reverse=True)`` returns their magnitudes
     prebuckling   the linear static result under the reference load (native backend)
     info          backend details (shift, eigensolver iterations, ccx runs and load scales)
+    stiffness     native with ``keep_stiffness=True``: the factorised stiffness
+                  (``native.buckling.BaseStiffness``) for finite-difference probes; else None
     """
 
     load_factors: np.ndarray
@@ -198,6 +200,7 @@ class BucklingResult:
     reverse: bool = False
     prebuckling: ShellResult | None = None
     info: dict = field(default_factory=dict)
+    stiffness: object | None = field(default=None, repr=False, compare=False)
 
     @property
     def critical(self) -> float:

@@ -47,6 +47,8 @@ TENSION_TOL = 1e-12  # principal membrane forces >= -TENSION_TOL max|N| everywhe
 MAX_HALVINGS = 40  # shift reductions before giving up (each means sigma was above lambda_1)
 RESIDUAL_TOL = 1e-6  # |K u - f| / |f| above which the pre-buckling solve counts as singular
 SEED = 20240611  # fixed Lanczos start vectors: the same model gives the same numbers
+REFINE_STEPS = 4  # refinement steps of a BaseStiffness solve before factorising afresh
+REFINE_TOL = 1e-10  # |f - K u| / |f| a refined solve must reach (a direct one: ~3e-13)
 
 
 def _symmetric(U: sp.csr_matrix) -> sp.csr_matrix:
@@ -160,6 +162,7 @@ def _buckle(
     count_negative: bool = True,
     membrane: str = DEFAULT_MEMBRANE,
     bending: str = "dkt",
+    keep_stiffness: bool = False,
 ) -> BucklingResult:
     """Lowest ``n_modes`` positive buckling factors of ``model.loads`` (``-model.loads`` with
     ``reverse``); see :func:`pdemesh.shell.buckling.buckle`.
@@ -167,6 +170,9 @@ def _buckle(
     sigma: the shift (skips the estimate; still lowered until K - sigma G is definite).
     tol: ARPACK's relative tolerance on nu. ncv: Lanczos vectors (default max(2k + 1, 20)).
     count_negative: count the negative factors in (-lambda_max, 0) (one LDL^T factorisation).
+    keep_stiffness: after a shift-invert solve, refactorise K (numerical phase only) and
+    return it as ``result.stiffness`` (a :class:`BaseStiffness`, for FD probes of this
+    design: :func:`rayleigh_ritz`); the caller closes it.
     """
     t0 = time.perf_counter()
     if int(n_modes) != n_modes or n_modes < 1:
@@ -179,6 +185,7 @@ def _buckle(
     info: dict = {"n_free": len(st.free), "seconds_prebuckling": time.perf_counter() - t0}
     F, K, Uk, N, pre, free = st.F, st.K, st.Uk, st.N, st.pre, st.free
     nf, ndof = len(free), st.ndof
+    stiffness = None
     try:
         out = dict(backend="native", reverse=reverse, prebuckling=pre, info=info)
         none = BucklingResult(
@@ -198,7 +205,12 @@ def _buckle(
             info.update(eigensolver="dense")
         else:
             lam, phi = _shift_invert(K, G, F, Uk, Ug, n_modes, sigma, tol, ncv, scale, info)
-        F.close()  # before the count: one factorisation alive at a time
+            if keep_stiffness and len(lam):
+                F.refactor(Uk)  # K again, on the same ordering
+                stiffness = BaseStiffness.wrap(F, free, Uk.shape)
+                F = st.F = None
+        if F is not None:
+            F.close()  # before the count: one factorisation alive at a time
         if not len(lam):
             none.message = ("no positive buckling factor: the compressive membrane forces are "
                             "negligible (1/lambda < NONE_TOL x scale); buckle(model, reverse="
@@ -209,8 +221,13 @@ def _buckle(
         if count_negative:
             n_neg = _count_below(Uk - lam[-1] * Ug)
             info["count_negative"] = n_neg
+    except BaseException:
+        if stiffness is not None:
+            stiffness.close()
+        raise
     finally:
-        F.close()
+        if F is not None:
+            F.close()
     modes = np.zeros((len(lam), ndof))
     modes[:, free] = phi.T
     msg = f"{len(lam)} positive factor(s), lowest {lam[0]:.6g}"
@@ -225,6 +242,7 @@ def _buckle(
         seconds=time.perf_counter() - t0,
         message=msg,
         n_negative=n_neg,
+        stiffness=stiffness,
         **out,
     )
 
@@ -285,38 +303,105 @@ def _shift_invert(K, G, F, Uk, Ug, n_modes, sigma, tol, ncv, scale, info):
     return lam[order], phi[:, order]
 
 
+def _free_stiffness(model: ShellModel, membrane: str, bending: str):
+    """(elements, free dofs, assembler, upper triangle of the free-dof K) of a model."""
+    el = ShellElements(model, membrane, bending)
+    ndof = DOF_PER_NODE * model.n_nodes
+    free_mask = np.ones(ndof, dtype=bool)
+    free_mask[model.fixed_dofs()] = False
+    free = np.flatnonzero(free_mask)
+    asm = Assembler(el.dofs, free, ndof)
+    Ke = el.stiffness(LayeredSection(model.material, el.t, len(GAUSS_W), 8).S0)
+    return el, free, asm, _upper_free(asm, Ke, free)
+
+
+def _factor(U: sp.csr_matrix) -> Factorization:
+    try:
+        return Factorization(U, definite=True)
+    except np.linalg.LinAlgError as exc:
+        raise SingularStiffnessError(
+            f"singular stiffness: are the supports sufficient? ({exc})") from exc
+
+
+class BaseStiffness:
+    """The factorised free-dof stiffness K_b of a base design, for the linear solves of the
+    designs a finite-difference step away (:func:`rayleigh_ritz` with ``base=``).
+
+    K u = f is solved by iterative refinement with K_b: u = K_b^-1 f, then
+    u <- u + K_b^-1 (f - K u) until the residual stops falling tenfold per step (round-off).
+    Each step multiplies the error by about |K - K_b| / |K| (1e-8 relative at the kit's
+    forward FD steps): on the 16k-triangle study the relative residual goes 7e-8, 2e-13,
+    then stays (a direct solve leaves 3e-13), for three solves with the factor instead of a
+    factorisation (0.22 s of a 0.73 s probe). The probe's round-off is then correlated with
+    the base point's, which can only help the FD difference. A design whose residual does
+    not reach ``REFINE_TOL`` within ``REFINE_STEPS``, or with another dof pattern, is
+    factorised afresh. ``close()`` frees the factorisation.
+    """
+
+    def __init__(self, model: ShellModel, membrane: str = DEFAULT_MEMBRANE,
+                 bending: str = "dkt"):
+        _, self.free, _, Uk = _free_stiffness(model, membrane, bending)
+        self.shape = Uk.shape
+        self.F = _factor(Uk)
+
+    @classmethod
+    def wrap(cls, F: Factorization, free: np.ndarray, shape: tuple) -> BaseStiffness:
+        """One around an existing factorisation of K on the free dofs ``free``."""
+        self = cls.__new__(cls)
+        self.F, self.free, self.shape = F, free, shape
+        return self
+
+    def solve(self, K: sp.csr_matrix, free: np.ndarray, b: np.ndarray) -> np.ndarray | None:
+        """u with K u = b on the free dofs ``free``, or None when refinement does not settle
+        (another pattern, or K too far from K_b)."""
+        if K.shape != self.shape or not np.array_equal(free, self.free):
+            return None
+        u = self.F.solve(b)
+        r = b - K @ u
+        rn = np.linalg.norm(r)
+        for _ in range(REFINE_STEPS):
+            u += self.F.solve(r)
+            r = b - K @ u
+            new = np.linalg.norm(r)
+            if not new <= 0.1 * rn:  # no longer falling: at round-off
+                rn = min(rn, new)
+                break
+            rn = new
+        return u if rn <= REFINE_TOL * np.linalg.norm(b) else None
+
+    def close(self) -> None:
+        self.F.close()
+
+
 class _PreBuckling:
     """The linear pre-buckling state of a model: element operators, the factorisation of the
-    free-dof stiffness K (kept for the eigensolver), displacements, result, membrane forces."""
+    free-dof stiffness K (kept for the eigensolver; None when a :class:`BaseStiffness`
+    solved it), displacements, result, membrane forces."""
 
-    def __init__(self, model: ShellModel, membrane: str, reverse: bool, bending: str = "dkt"):
-        self.el = el = ShellElements(model, membrane, bending)
+    def __init__(self, model: ShellModel, membrane: str, reverse: bool, bending: str = "dkt",
+                 base: BaseStiffness | None = None):
+        el, free, asm, Uk = _free_stiffness(model, membrane, bending)
+        self.el, self.free, self.asm, self.Uk = el, free, asm, Uk
         self.ndof = ndof = DOF_PER_NODE * model.n_nodes
-        free_mask = np.ones(ndof, dtype=bool)
-        free_mask[model.fixed_dofs()] = False
-        self.free = free = np.flatnonzero(free_mask)
-        self.asm = asm = Assembler(el.dofs, free, ndof)
         f = (-1.0 if reverse else 1.0) * model.loads.reshape(-1)
         if not np.any(f[free]):
             raise ValueError("buckle: the model has no load on its free dofs (model.loads is "
                              "zero)")
-        Ke = el.stiffness(LayeredSection(model.material, el.t, len(GAUSS_W), 8).S0)
-        self.Uk = _upper_free(asm, Ke, free)
-        try:  # K now; K - sigma G later, on the same ordering (Factorization.refactor)
-            self.F = Factorization(self.Uk, definite=True)
-        except np.linalg.LinAlgError as exc:
-            raise SingularStiffnessError(
-                f"singular stiffness: are the supports sufficient? ({exc})") from exc
+        self.K = _symmetric(self.Uk)
+        uf = None if base is None else base.solve(self.K, free, f[free])
+        # K now; K - sigma G later, on the same ordering (Factorization.refactor)
+        self.F = None if uf is not None else _factor(self.Uk)
         try:
-            self.K = _symmetric(self.Uk)
-            uf = self.F.solve(f[free])
+            if uf is None:
+                uf = self.F.solve(f[free])
             res = np.linalg.norm(self.K @ uf - f[free]) / np.linalg.norm(f[free])
             if not res <= RESIDUAL_TOL:  # as in static.solve_native: a numerically singular K
                 raise SingularStiffnessError(
                     f"singular stiffness: are the supports sufficient? (relative residual of "
                     f"the linear solve {res:.1e})")
         except BaseException:
-            self.F.close()
+            if self.F is not None:
+                self.F.close()
             raise
         u = np.zeros(ndof)
         u[free] = uf
@@ -330,17 +415,19 @@ class _PreBuckling:
 
 
 def rayleigh_ritz(model: ShellModel, modes: np.ndarray, *, membrane: str = DEFAULT_MEMBRANE,
-                  bending: str = "dkt"):
+                  bending: str = "dkt", base: BaseStiffness | None = None):
     """Buckling factors of ``model`` in the span of given modes (k, n, 6), and the linear
     pre-buckling result: (load_factors ascending positive, ShellResult).
 
     For finite-difference probes of a design whose base point's modes are known: the Rayleigh
     quotient is stationary at the eigenvectors, so the factors of a design perturbed by h from
     the base come out with an error O(h^2) (1e-16 relative for FD steps of 1e-8) at the cost of
-    the linear solve alone (docs/theory.md, "Linear buckling").
+    the linear solve alone (docs/theory.md, "Linear buckling"). ``base``: the base design's
+    factorised stiffness, which then solves that linear system too (:class:`BaseStiffness`).
     """
-    st = _PreBuckling(model, membrane, reverse=False, bending=bending)
-    st.F.close()
+    st = _PreBuckling(model, membrane, reverse=False, bending=bending, base=base)
+    if st.F is not None:
+        st.F.close()
     full = modes.reshape(len(modes), -1)
     full = np.where(st.asm.is_free, full, 0.0)  # free-dof projection
     V = full[:, st.free].T  # (n_free, k)
