@@ -11,14 +11,14 @@ Gauss-Newton (chord) step
     x <- x - J_A^+ c_A(x),  J_A^+ the pseudo-inverse of J_A at the start point,
 
 is repeated with value-only evaluations (no probes) until the violation is at most
-``feas_tol / 10``, at most ``MAX_STEPS`` steps (the chord method converges linearly; on
-the container study about tenfold per step). The
-step moves x by O(violation): the objective and the stationarity change by that much, so the
-projected point is then judged by the kit's full test (``Session.passes``, with one FD
-gradient there). Birgin & Martinez (2008, "Improving ultimate convergence of an augmented
-Lagrangian method") accelerate ALGENCAN's final phase with Newton steps on the KKT system
-for the same reason; this is its feasibility half. See docs/theory.md, "Feasibility
-projection in the augmented-Lagrangian backends".
+``feas_tol / 10``, at most ``MAX_STEPS`` steps (the chord method converges linearly: on the
+default container study 7.6e-3, 1.6e-5, 6.6e-8). The step moves x by O(violation): the
+objective and the stationarity change by that much, so the projected point is then judged
+by the kit's full test (``Session.passes``, with one FD gradient there). Birgin & Martinez
+(2008, "Improving ultimate convergence of an augmented Lagrangian method") accelerate
+ALGENCAN's final phase with Newton steps on the KKT system for the same reason; this is its
+feasibility half. See docs/theory.md, "Feasibility projection in the augmented-Lagrangian
+backends".
 """
 
 from __future__ import annotations

@@ -143,13 +143,14 @@ class Session:
         stationary but infeasible is projected onto its active constraints
         (``restore.project``), and the projected point is returned if it passes the test (one
         FD gradient there). Stationary here means stationarity <= ``PROJECT_STATIONARITY``
-        kkt_tol: a tenfold margin, because the objective error grows like its square and a
-        point in mid-search is less settled than one that ends a subproblem (HS071 with
-        scipy-bfgs-al: 4e-5 relative without the margin). Infeasible means a violation in
-        (feas_tol, ``restore.MAX_VIOLATION``]; the complementarity of a violated inequality
-        is its violation times its multiplier, so it is judged after the step. A projection
-        that does not pass is retried only from a point at least three times less
-        infeasible. The check costs no evaluation when rec has its derivatives.
+        kkt_tol: a margin, because the objective error grows like its square and a point in
+        mid-search is less settled than one that ends a subproblem (HS071 with scipy-bfgs-al
+        stopped 2.4e-6 relative above the optimum without it, outside the suite's 1e-6).
+        Infeasible means a violation in (feas_tol, ``restore.MAX_VIOLATION``]; the
+        complementarity of a violated inequality is its violation times its multiplier, so
+        it is judged after the step. A projection that does not pass is retried only from a
+        point at least three times less infeasible. The check costs no evaluation when rec
+        has its derivatives.
         """
         kkt = self.kkt(rec, g, Je, Ji)
         if self.passes(rec, kkt):

@@ -5,13 +5,14 @@ Options: ``local`` = 'LD_LBFGS' (default), 'LD_SLSQP' or 'LN_BOBYQA' (derivative
 inequalities passed to the local optimiser: needs LD_SLSQP). The local optimiser gets its own
 stopping rules (local_xtol_rel 1e-5, local_ftol_rel 1e-6 for the gradient-based LD_ ones,
 1e-8 / 1e-10 for LN_BOBYQA, which has no gradient to stop it otherwise; local_maxeval 200):
-each subproblem
-is solved only as far as the next multiplier update needs, because the kit's test, not the
-subproblem, decides convergence. With the earlier 1e-8 / 1e-10, LD_LBFGS spent up to 28 calls
-(196 evaluations) creeping along one subproblem of the default container study at a constant
-violation; on a 3k-triangle variant of that study 1e-6 / 1e-5 took 330 evaluations to the
-kit's test against 812, and every Hock-Schittkowski case still meets the suite's 1e-6
-(HS071 266 against 291 evaluations, HS015 222 against 230). The outer AUGLAG stops on
+each subproblem is solved only as far as the next multiplier update needs, because the kit's
+test, not the subproblem, decides convergence. With the earlier 1e-8 / 1e-10, LD_LBFGS spent
+up to 28 calls (196 evaluations) creeping along one subproblem of the default container
+study at a constant violation. With these tolerances and the projection below, the default
+study takes 225 evaluations to the kit's test (595 before both), and every
+Hock-Schittkowski case still meets the suite's 1e-6 (with the projection: HS071 266
+evaluations against 291 with the earlier tolerances, HS015 222 against 230). The outer
+AUGLAG stops on
 xtol_rel 1e-7 / ftol_rel 1e-10 between feasible iterates; constraint tolerances are feas_tol / 10.
 With ``stop_at_test=True`` (the default) it also stops at the first objective call with gradient
 whose point passes the kit's convergence test (violation, stationarity, complementarity: the
