@@ -436,11 +436,16 @@ def test_projected_geometric_equals_the_assembled_projection():
 def test_base_stiffness_solves_probes_as_their_own_factorisation_would():
     """FD probes solve K u = f with the base design's factor (BaseStiffness: iterative
     refinement, docs/theory.md "Linear buckling"). A probe a 1e-8 step away gets the factors
-    and the displacements of its own factorisation to round-off (displacements 1e-9 relative:
-    a direct solve itself leaves ~1e-11 here); a design 50 % thicker is refused by the
+    and the displacements of its own factorisation to round-off (1e-9 relative allowed; on
+    the 16k-triangle study the two differ by 6e-12); a design 50 % thicker is refused by the
     refinement and factorised afresh, still right. ``buckle(keep_stiffness=True)`` hands out
     the same factor as a BaseStiffness built from the model (same bits in the probe)."""
-    from pdemesh.shell.native.buckling import BaseStiffness, rayleigh_ritz
+    from pdemesh.shell.native.buckling import (
+        BaseStiffness,
+        _free_stiffness,
+        _symmetric,
+        rayleigh_ritz,
+    )
 
     base = _cup()
     modes = buckle(base, n_modes=4).modes
@@ -458,6 +463,10 @@ def test_base_stiffness_solves_probes_as_their_own_factorisation_would():
             assert np.linalg.norm(pre1.displacement - u0) <= 1e-9 * np.linalg.norm(u0)
             assert np.array_equal(pre2.displacement, pre1.displacement)
             np.testing.assert_array_equal(lam2, lam1)
+        thick = replace(base, thickness=base.thickness * 1.5)
+        _, free, _, Uk = _free_stiffness(thick, "opt", "dkt")
+        f = thick.loads.reshape(-1)[free]
+        assert built.solve(_symmetric(Uk), free, f) is None  # too far: refused
         K = sp.identity(built.shape[0] + 6, format="csr")
         assert built.solve(K, np.arange(built.shape[0] + 6), np.ones(K.shape[0])) is None
     finally:
