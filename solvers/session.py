@@ -18,7 +18,7 @@ from .result import Result
 
 __all__ = ["Session", "Outcome"]
 
-PROJECT_STATIONARITY = 0.3  # projections start from stationarity <= this x kkt_tol
+MIDSEARCH_MARGIN = 0.3  # mid-search stops of the AL backends: stationarity <= this x kkt_tol
 
 
 @dataclass
@@ -135,30 +135,31 @@ class Session:
         return bool(rec.ok and rec.max_violation <= self.feas_tol and kkt is not None
                     and kkt.stationarity <= self.kkt_tol and kkt.complementarity <= self.tol)
 
-    def stop_point(self, rec: EvaluationRecord, g, Je, Ji, *,
-                   projection: bool = False) -> EvaluationRecord | None:
-        """The point a backend may stop at, or None: ``rec`` when it passes the kit's test.
+    def stop_point(self, rec: EvaluationRecord, g, Je, Ji, *, projection: bool = False,
+                   margin: float = 1.0) -> EvaluationRecord | None:
+        """The point a backend may stop at, or None: ``rec`` when it passes the kit's test
+        with its stationarity at most ``margin`` kkt_tol (the AL backends, which check points
+        in mid-search, pass ``MIDSEARCH_MARGIN``: HS071 from the study runner's start stopped
+        at 5e-6 relative above the optimum without it, outside the suite's 1e-6).
 
         With ``projection=True`` (the augmented-Lagrangian backends), a ``rec`` that is
         stationary but infeasible is projected onto its active constraints
         (``restore.project``), and the projected point is returned if it passes the test (one
-        FD gradient there). Stationary here means stationarity <= ``PROJECT_STATIONARITY``
-        kkt_tol: a margin, because the objective error grows like its square and a point in
-        mid-search is less settled than one that ends a subproblem (HS071 with scipy-bfgs-al
-        stopped 2.4e-6 relative above the optimum without it, outside the suite's 1e-6).
-        Infeasible means a violation in (feas_tol, ``restore.MAX_VIOLATION``]; the
-        complementarity of a violated inequality is its violation times its multiplier, so
-        it is judged after the step. A projection that does not pass is retried only from a
-        point at least three times less infeasible. The check costs no evaluation when rec
-        has its derivatives.
+        FD gradient there). Stationary here means stationarity <= ``margin`` kkt_tol: the
+        objective error grows like its square, and a point in mid-search is less settled than
+        one that ends a subproblem. Infeasible means a violation in (feas_tol,
+        ``restore.MAX_VIOLATION``]; the complementarity of a violated inequality is its
+        violation times its multiplier, so it is judged after the step. A projection that
+        does not pass is retried only from a point at least three times less infeasible. The
+        check costs no evaluation when rec has its derivatives.
         """
         kkt = self.kkt(rec, g, Je, Ji)
-        if self.passes(rec, kkt):
+        settled = kkt.stationarity <= margin * self.kkt_tol
+        if settled and self.passes(rec, kkt):
             return rec
         v = rec.max_violation
-        if not (projection and rec.ok and self.feas_tol < v <= MAX_VIOLATION
-                and v <= self._projected_at / 3
-                and kkt.stationarity <= PROJECT_STATIONARITY * self.kkt_tol):
+        if not (projection and settled and rec.ok and self.feas_tol < v <= MAX_VIOLATION
+                and v <= self._projected_at / 3):
             return None
         self.n_projections += 1
         self._projected_at = v
@@ -169,7 +170,9 @@ class Session:
             new, g2, Je2, Ji2 = self.derivatives(new.x)
         except PointFailed:
             return None
-        return new if self.passes(new, self.kkt(new, g2, Je2, Ji2)) else None
+        k2 = self.kkt(new, g2, Je2, Ji2)
+        return new if self.passes(new, k2) and k2.stationarity <= margin * self.kkt_tol \
+            else None
 
     # ---- result --------------------------------------------------------------------------
     def finish(self, outcome: Outcome) -> Result:

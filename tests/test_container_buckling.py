@@ -58,13 +58,13 @@ def test_probe_without_cached_base_modes_gives_the_same_bits(model):
     probe[0] += 1e-8
     model.evaluate(x, base=x)
     a = model.evaluate(probe, base=x)[3]["buckling_factor"]
-    model._modes.clear()
+    model.probe_bases.modes_by_design.clear()
     b = model.evaluate(probe, base=x)[3]["buckling_factor"]
     assert a == b
     # nor on whether the base point's factorised stiffness was kept (BaseStiffness)
     s = model.evaluate(probe, base=x)[3]["stress"]
-    model._modes.clear()
-    model._keep_stiffness(x, None)
+    model.probe_bases.modes_by_design.clear()
+    model.probe_bases.keep_stiffness(x, None)
     again = model.evaluate(probe, base=x)[3]
     assert again["buckling_factor"] == a and again["stress"] == s
 

@@ -109,14 +109,14 @@ def test_augmented_lagrangian_is_blind_to_constraint_scale(backend):
     See docs/theory.md, "Constraint scaling in the augmented-Lagrangian backends".
 
     HS035's inequality made 1000 times steeper has the same optimum. Scaled, both AL backends
-    find it with less than twice the work on the original (measured 1.10x for scipy-bfgs-al,
-    184 / 168 evaluations, and 1.47x for NLopt, 212 / 144, both stopping at the kit's test:
+    find it with less than twice the work on the original (measured 1.15x for scipy-bfgs-al,
+    216 / 188 evaluations, and 1.47x for NLopt, 212 / 144, both stopping at the kit's test:
     bound 2x). Unscaled, the steep penalty costs scipy-bfgs-al 5.0x the evaluations and makes
     NLopt miss the tolerance, so the last assertion (3x or a failure) discriminates.
     """
     case = hs_problem("HS035")
     # without the final feasibility projection, which shortens the plain run more than the
-    # steep one (NLopt: 92 against 144 evaluations) and is not what this test measures
+    # steep one (NLopt: 132 against 144 evaluations) and is not what this test measures
     plain = solvers.minimize(case.problem, backend, projection=False)
     steep = solvers.minimize(_steep(case, 1e3), backend, projection=False)
     assert steep.success and case.f_error(steep.fun) <= 1e-6, steep
@@ -125,14 +125,16 @@ def test_augmented_lagrangian_is_blind_to_constraint_scale(backend):
     assert off.n_evaluations > 3.0 * plain.n_evaluations or not off.success
 
 
-@pytest.mark.parametrize("backend", ["scipy-bfgs-al", "nlopt-auglag", "casadi-ipopt"])
-@pytest.mark.parametrize("name", ["HS035", "HS071"])
+@pytest.mark.parametrize(("name", "backend"), [
+    ("HS035", "nlopt-auglag"), ("HS071", "nlopt-auglag"), ("HS035", "casadi-ipopt"),
+    ("HS071", "casadi-ipopt"), ("HS071", "scipy-bfgs-al")])
 def test_backend_stops_at_the_kits_convergence_test(name, backend):
     """NLopt's xtol, IPOPT's tol (0.01 tol) and the last subproblem of scipy-bfgs-al (solved to
     a hundredth of kkt_tol) polish past the test every backend is judged by. Evaluations when
     they stop at the first point that passes it (for the AL backends with the feasibility
-    projection), against finishing: NLopt HS035 92 / 196, HS071 266 / 505; IPOPT HS035 39 /
-    159, HS071 40 / 127; scipy-bfgs-al HS035 168 / 188, HS071 230 / 275.
+    projection and the mid-search margin, 0.3 kkt_tol), against finishing: NLopt HS035 132 /
+    196, HS071 266 / 505; IPOPT HS035 39 / 159, HS071 40 / 127; scipy-bfgs-al HS071 230 / 275
+    (on HS035 188 either way: its first point that passes ends its last subproblem).
     ``stop_at_test`` (the default) stops there, ``False`` lets the backend finish."""
     case = hs_problem(name)
     early = solvers.minimize(case.problem, backend)

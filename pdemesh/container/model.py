@@ -28,6 +28,7 @@ import numpy as np
 from pdemesh.container.config import ContainerConfig, ContainerSpec
 from pdemesh.container.measures import Measures, measure
 from pdemesh.container.outputs import schema
+from pdemesh.container.probes import ProbeBases
 from pdemesh.errors import AnalysisError, DesignError, GeometryError, InputError
 from pdemesh.geometry import Design, build_design, build_mesh
 from pdemesh.meshing import SurfaceMesh, remap_mesh
@@ -106,7 +107,6 @@ def calculix_path(ccx: str | None, source: str) -> str:
 
 
 BASE_STEP = 1e-6  # largest relative FD step whose buckling factors come from the base modes
-MODE_CACHE = 8  # base points whose buckling modes are kept
 
 
 class ContainerModel(Model):
@@ -125,8 +125,9 @@ class ContainerModel(Model):
         self.schema = schema(self.spec)
         self.limit = stress_limit(self.spec)
         self.uses_base = self.spec.buckling_min is not None and self.backend == "native"
-        self._modes: dict = {}  # design bytes -> buckling modes (FD probes reuse them)
-        self._stiffness = None  # (design bytes, BaseStiffness) of the latest FD base point
+        # what FD probes reuse from their base point: modes and factorised stiffness
+        self.probe_bases = ProbeBases(self._design_shell_model, self.spec.buckling_modes,
+                                      self.spec.membrane)
         if self.backend == "calculix":
             self.ccx = calculix_path(self.spec.ccx, cfg.source)
         self.mesh_spec = cfg.mesh if n_triangles is None else cfg.with_mesh(
@@ -315,9 +316,10 @@ class ContainerModel(Model):
         if probe:
             from pdemesh.shell.native.buckling import rayleigh_ritz
 
-            modes = self._base_modes(np.asarray(base, float))
+            base = np.asarray(base, float)
+            modes = self.probe_bases.modes(base)
             lam, pre = rayleigh_ritz(model, modes, membrane=self.spec.membrane,
-                                     base=self._base_stiffness(np.asarray(base, float)))
+                                     base=self.probe_bases.stiffness(base))
             b = BucklingResult(lam, modes[: len(lam)], time.perf_counter() - t1,
                                message="Rayleigh-Ritz on the base point's modes",
                                prebuckling=pre)
@@ -327,8 +329,7 @@ class ContainerModel(Model):
                 options["keep_stiffness"] = True
             b = buckle(model, n_modes=self.spec.buckling_modes, backend=backend, **options)
             if keep:
-                self._remember_modes(np.asarray(x, float), b.modes)
-                self._keep_stiffness(np.asarray(x, float), b.stiffness)
+                self.probe_bases.remember(np.asarray(x, float), b.modes, b.stiffness)
                 b.stiffness = None
         info["buckling_from_base"] = bool(probe)
         lam = np.asarray(b.load_factors, float)
@@ -344,49 +345,11 @@ class ContainerModel(Model):
         info["seconds_prebuckling"] = (b.info or {}).get("seconds_prebuckling")
         return b
 
-    def _remember_modes(self, x: np.ndarray, modes: np.ndarray) -> None:
-        key = x.tobytes()
-        self._modes.pop(key, None)
-        self._modes[key] = modes
-        while len(self._modes) > MODE_CACHE:
-            self._modes.pop(next(iter(self._modes)))
-
-    def _keep_stiffness(self, x: np.ndarray, stiffness) -> None:
-        """Keep the factorised stiffness of base point x (one at a time: a gradient's probes
-        share their base), closing the one before."""
-        if self._stiffness is not None:
-            self._stiffness[1].close()
-        self._stiffness = None if stiffness is None else (x.tobytes(), stiffness)
-
-    def _base_stiffness(self, base: np.ndarray):
-        """The factorised stiffness of design ``base`` (``native.buckling.BaseStiffness``) for
-        its FD probes' linear solves: the one its own evaluation kept, else factorised now
-        (the same matrix on the same ordering, so the same numbers)."""
-        from pdemesh.shell.native.buckling import BaseStiffness
-
-        if self._stiffness is None or self._stiffness[0] != base.tobytes():
-            d = self.design(base)
-            wall = self.wall_mesh(d.surface)
-            model = self.shell_model(wall, self.element_thickness(d.values, wall.n_triangles))
-            self._keep_stiffness(base, BaseStiffness(model, self.spec.membrane))
-        return self._stiffness[1]
-
-    def _base_modes(self, base: np.ndarray) -> np.ndarray:
-        """The buckling modes of design ``base`` (cached, else computed as its evaluation
-        computes them)."""
-        modes = self._modes.get(base.tobytes())
-        if modes is None:
-            from pdemesh.shell import buckle
-
-            d = self.design(base)
-            wall = self.wall_mesh(d.surface)
-            model = self.shell_model(wall, self.element_thickness(d.values, wall.n_triangles))
-            b = buckle(model, n_modes=self.spec.buckling_modes, backend="native",
-                       membrane=self.spec.membrane, count_negative=False, keep_stiffness=True)
-            modes = b.modes
-            self._remember_modes(base, modes)
-            self._keep_stiffness(base, b.stiffness)
-        return modes
+    def _design_shell_model(self, x: np.ndarray):
+        """The shell model of design x on the study's mesh (the probes' base points)."""
+        d = self.design(x)
+        wall = self.wall_mesh(d.surface)
+        return self.shell_model(wall, self.element_thickness(d.values, wall.n_triangles))
 
     def wall_mesh(self, surface, mesh: SurfaceMesh | None = None) -> SurfaceMesh:
         """The study's (u, v) mesh mapped to a design's surface; with ``[mesh] per_design =

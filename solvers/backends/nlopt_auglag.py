@@ -50,7 +50,7 @@ import nlopt
 import numpy as np
 
 from ..scaling import check_scaling, gradient_weights
-from ..session import Outcome, Session
+from ..session import MIDSEARCH_MARGIN, Outcome, Session
 from ..stepback import run_guarded
 
 NAME = "nlopt-auglag"
@@ -148,7 +148,8 @@ def solve(session: Session, *, local: str = "LD_LBFGS", variant: str | None = No
                 grad[:] = g
             session.iterate(z)
             if stop_at_test and g is not None:
-                hit = session.stop_point(rec, g, Je, Ji, projection=projection)
+                hit = session.stop_point(rec, g, Je, Ji, projection=projection,
+                                          margin=MIDSEARCH_MARGIN)
                 if hit is not None:
                     raise _PassedTest(np.array(hit.x, dtype=float), hit is not rec)
             slack = 1e-8 * (1.0 + np.abs(z))

@@ -36,8 +36,11 @@ no bound is finite and ``inner="BFGS"``):
 - with ``stop_at_test=True`` (the default) the kit's test itself (``Session.passes``, with
   its least-squares multipliers) is also applied at every inner iterate, where L-BFGS-B has
   just taken the FD derivatives (no evaluation), so that the last subproblem is not solved
-  to omega (a hundredth of kkt_tol) once its iterate already passes: in a logged run of the
-  default container study the first inner iterate that passed was evaluation 469 of 742.
+  to omega (a hundredth of kkt_tol) once its iterate already passes. A point in mid-search
+  stops the run only with its stationarity at most ``MIDSEARCH_MARGIN`` (0.3) kkt_tol
+  (``Session.stop_point``): without the margin HS071 stopped 5e-6 relative above its
+  optimum. With ``projection=True`` (the default) a stationary but infeasible inner iterate
+  is projected onto its active constraints first (``solvers/restore.py``).
 """
 
 from __future__ import annotations
@@ -46,7 +49,7 @@ import numpy as np
 from scipy.optimize import Bounds, minimize
 
 from ..scaling import check_scaling, gradient_weights
-from ..session import Outcome, Session
+from ..session import MIDSEARCH_MARGIN, Outcome, Session
 from ..stepback import run_guarded
 
 NAME = "scipy-bfgs-al"
@@ -153,7 +156,8 @@ def solve(session: Session, *, inner: str = "L-BFGS-B", max_outer: int = 40,
                 session.iterate(xi, outer=st["outer"], rho=st["rho"])
                 if stop_at_test and constrained:
                     rec, g, Je, Ji = session.derivatives(xi)  # cached: taken by fun at zk
-                    hit = session.stop_point(rec, g, Je, Ji, projection=projection)
+                    hit = session.stop_point(rec, g, Je, Ji, projection=projection,
+                                              margin=MIDSEARCH_MARGIN)
                     if hit is not None:
                         raise _PassedTest(np.array(hit.x, dtype=float), hit is not rec)
 
