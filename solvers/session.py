@@ -234,5 +234,6 @@ class Session:
             n_cache_hits=ev.n_cache_hits,
             n_failed=ev.n_failed,
             n_replayed=ev.n_replayed,
-            info={"tol": self.tol, "feas_tol": self.feas_tol, "kkt_tol": self.kkt_tol},
+            info={"tol": self.tol, "feas_tol": self.feas_tol, "kkt_tol": self.kkt_tol,
+                  "n_projections": self.n_projections},
         )

@@ -157,6 +157,7 @@ def test_feasibility_projection_ends_the_augmented_lagrangian_sooner(backend):
     fast = solvers.minimize(case.problem, backend)
     slow = solvers.minimize(case.problem, backend, projection=False)
     assert fast.success and "after a feasibility projection" in fast.message, fast
+    assert fast.info["n_projections"] >= 1 and slow.info["n_projections"] == 0
     assert "projection" not in slow.message, slow
     assert fast.n_evaluations < 0.9 * slow.n_evaluations
     assert case.f_error(fast.fun) <= 1e-6 * max(1.0, abs(case.f_star))
