@@ -31,3 +31,13 @@ class PointFailed(Exception):
 
 class StopRequested(Exception):
     """The user callback asked to stop."""
+
+
+class PassedTest(Exception):
+    """Internal: raised inside a backend's callback when the point ``x`` passes the kit's
+    convergence test (``Session.stop_point``; ``projected``: after a feasibility projection),
+    to end the backend's own loop there."""
+
+    def __init__(self, x, projected: bool = False):
+        super().__init__("passed the kit's convergence test")
+        self.x, self.projected = x, projected

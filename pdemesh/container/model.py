@@ -325,7 +325,7 @@ class ContainerModel(Model):
                                prebuckling=pre)
         else:
             keep = backend == "native" and x is not None
-            if keep:
+            if keep and base is not None:  # a point of an FD gradient: its probes follow
                 options["keep_stiffness"] = True
             b = buckle(model, n_modes=self.spec.buckling_modes, backend=backend, **options)
             if keep:

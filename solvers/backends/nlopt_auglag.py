@@ -49,6 +49,7 @@ from __future__ import annotations
 import nlopt
 import numpy as np
 
+from ..errors import PassedTest
 from ..scaling import check_scaling, gradient_weights
 from ..session import MIDSEARCH_MARGIN, Outcome, Session
 from ..stepback import run_guarded
@@ -60,14 +61,6 @@ class _OnBoxSide(Exception):
     def __init__(self, x):
         super().__init__("on a step-back box side")
         self.x = x
-
-
-class _PassedTest(Exception):
-    """Raised in the objective when its point passes the kit's convergence test."""
-
-    def __init__(self, x, projected: bool = False):
-        super().__init__("passed the kit's convergence test")
-        self.x, self.projected = x, projected
 
 
 _LOCALS = {"LD_LBFGS": nlopt.LD_LBFGS, "LD_SLSQP": nlopt.LD_SLSQP, "LN_BOBYQA": nlopt.LN_BOBYQA}
@@ -151,7 +144,7 @@ def solve(session: Session, *, local: str = "LD_LBFGS", variant: str | None = No
                 hit = session.stop_point(rec, g, Je, Ji, projection=projection,
                                           margin=MIDSEARCH_MARGIN)
                 if hit is not None:
-                    raise _PassedTest(np.array(hit.x, dtype=float), hit is not rec)
+                    raise PassedTest(np.array(hit.x, dtype=float), hit is not rec)
             slack = 1e-8 * (1.0 + np.abs(z))
             if (box_lo & (z - lo <= slack)).any() or (box_hi & (hi - z <= slack)).any():
                 on_side[0] += 1
@@ -210,7 +203,7 @@ def solve(session: Session, *, local: str = "LD_LBFGS", variant: str | None = No
                                f"NLopt {variant}/{used}: {result_name(code)}"
                                + (f" after {restart} restarts" if restart else ""), 0, code > 0)
             except Exception as exc:  # ForcedStop, RoundoffLimited, generic NLopt failure
-                if stash and isinstance(stash[0], _PassedTest):
+                if stash and isinstance(stash[0], PassedTest):
                     how = " after a feasibility projection" if stash[0].projected else ""
                     return Outcome(stash[0].x, f"NLopt {variant}/{used} stopped at the kit's "
                                    f"convergence test{how}", 0, True)

@@ -48,19 +48,12 @@ from __future__ import annotations
 import numpy as np
 from scipy.optimize import Bounds, minimize
 
+from ..errors import PassedTest
 from ..scaling import check_scaling, gradient_weights
 from ..session import MIDSEARCH_MARGIN, Outcome, Session
 from ..stepback import run_guarded
 
 NAME = "scipy-bfgs-al"
-
-
-class _PassedTest(Exception):
-    """Raised in the inner callback when its iterate passes the kit's convergence test."""
-
-    def __init__(self, x, projected: bool = False):
-        super().__init__("passed the kit's convergence test")
-        self.x, self.projected = x, projected
 
 
 def _proj_grad(x, grad, lo, hi):
@@ -159,12 +152,12 @@ def solve(session: Session, *, inner: str = "L-BFGS-B", max_outer: int = 40,
                     hit = session.stop_point(rec, g, Je, Ji, projection=projection,
                                               margin=MIDSEARCH_MARGIN)
                     if hit is not None:
-                        raise _PassedTest(np.array(hit.x, dtype=float), hit is not rec)
+                        raise PassedTest(np.array(hit.x, dtype=float), hit is not rec)
 
             try:
                 res = minimize(fun, np.zeros_like(xk), jac=True, method=method,
                                callback=callback, options=opts, **kw)
-            except _PassedTest as done:
+            except PassedTest as done:
                 how = ", after a feasibility projection" if done.projected else ""
                 return Outcome(done.x, f"augmented Lagrangian ({method}) stopped at the kit's "
                                f"convergence test in outer iteration {st['outer'] + 1} "
