@@ -370,6 +370,55 @@ def test_factorization_solves_and_counts_inertia(solver):
     F.close()  # idempotent
 
 
+def test_factorization_reusing_a_released_ordering_gives_the_same_bits(monkeypatch):
+    """``Factorization.reusing`` skips PARDISO's analysis on the ordering of a released
+    factorisation with the same pattern; the ordering of a pattern is deterministic, so the
+    solution must equal a new factorisation's bit for bit (the buckling values of a design
+    must not depend on which design the process factorised before)."""
+    if not pardiso_available():
+        pytest.skip("pypardiso not installed")
+    from pdemesh.shell.native import linsolve
+
+    monkeypatch.setattr(linsolve, "_SPARES", [])
+    def stiffness(model):
+        el = ShellElements(model)
+        ndof = 6 * model.n_nodes
+        free = np.setdiff1d(np.arange(ndof), model.fixed_dofs())
+        K = Assembler(el.dofs, free, ndof).full(el.stiffness(elastic_section(model.material,
+                                                                             el.t)))
+        return sp.triu(K).tocsr()
+
+    U1 = stiffness(_cup(3000))
+    U2 = U1 + sp.diags(U1.diagonal() * 0.3).tocsr()  # other values on the same pattern
+    assert U1.shape[0] >= linsolve.PARDISO_MIN
+    b = np.random.default_rng(5).standard_normal(U1.shape[0])
+    with Factorization(U2) as F:
+        fresh = F.solve(b)
+    F1 = Factorization.reusing(U1)
+    F1.solve(b)
+    F1.release()
+    assert linsolve._SPARES == [F1]
+    F2 = Factorization.reusing(U2)
+    assert F2 is F1 and linsolve._SPARES == []  # the spare's handle, taken out
+    assert np.array_equal(F2.solve(b), fresh)
+    # an indefinite matrix raises and leaves the spare for the next call
+    with pytest.raises(np.linalg.LinAlgError):
+        F2.release()
+        Factorization.reusing((U2 * -1.0).tocsr())
+    assert linsolve._SPARES == [F2]
+    F2.close()  # a closed factorisation leaves the spares
+    assert linsolve._SPARES == []
+    # another pattern gets a new factorisation; at most SPARES are kept, the oldest closed
+    other = Factorization.reusing(sp.triu(sp.identity(4000) * 2.0).tocsr())
+    assert other is not F2
+    kept = [Factorization(U1) for _ in range(linsolve.SPARES + 1)]
+    for F in kept:
+        F.release()
+    assert linsolve._SPARES == kept[1:] and kept[0]._pt is None
+    for F in [other, *kept]:
+        F.close()
+
+
 # -------------------------------------------------------------------------------- imperfections
 
 

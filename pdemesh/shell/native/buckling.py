@@ -217,7 +217,8 @@ def _buckle(
                 stiffness = BaseStiffness.wrap(F, free, Uk.shape)
                 F = st.F = None
         if F is not None:
-            F.close()  # before the count: one factorisation alive at a time
+            F.release()  # before the count: one factorisation in use at a time
+            F = st.F = None
         if not len(lam):
             none.message = ("no positive buckling factor: the compressive membrane forces are "
                             "negligible (1/lambda < NONE_TOL x scale); buckle(model, reverse="
@@ -329,8 +330,10 @@ def _free_stiffness(model: ShellModel, membrane: str, bending: str):
 
 
 def _factor(U: sp.csr_matrix) -> Factorization:
+    """Cholesky of the free-dof stiffness, on a released factorisation's ordering when one
+    has its pattern (``Factorization.reusing``: a design of the same mesh)."""
     try:
-        return Factorization(U, definite=True)
+        return Factorization.reusing(U, definite=True)
     except np.linalg.LinAlgError as exc:
         raise SingularStiffnessError(
             f"singular stiffness: are the supports sufficient? ({exc})") from exc
@@ -348,7 +351,7 @@ class BaseStiffness:
     factorisation (0.22 s of a 0.73 s probe). The probe's round-off is then correlated with
     the base point's, which can only help the FD difference. A design whose residual does
     not reach ``REFINE_TOL`` within ``REFINE_STEPS``, or with another dof pattern, is
-    factorised afresh. ``close()`` frees the factorisation.
+    factorised afresh. ``close()`` releases the factorisation.
     """
 
     def __init__(self, model: ShellModel, membrane: str = DEFAULT_MEMBRANE,
@@ -383,7 +386,9 @@ class BaseStiffness:
         return u if rn <= REFINE_TOL * np.linalg.norm(b) else None
 
     def close(self) -> None:
-        self.F.close()
+        """Done with it: the factorisation is released (kept as a spare for the next design's
+        ordering, ``Factorization.release``)."""
+        self.F.release()
 
 
 class _PreBuckling:
@@ -437,10 +442,14 @@ def rayleigh_ritz(model: ShellModel, modes: np.ndarray, *, membrane: str = DEFAU
     the base come out with an error O(h^2) (1e-16 relative for FD steps of 1e-8) at the cost of
     the linear solve alone (docs/theory.md, "Linear buckling"). ``base``: the base design's
     factorised stiffness, which then solves that linear system too (:class:`BaseStiffness`).
+    ``modes`` may also be a callable that returns them, called after the linear solve (so
+    that a process can wait for modes that another one computes).
     """
     st = _PreBuckling(model, membrane, reverse=False, bending=bending, base=base)
     if st.F is not None:
-        st.F.close()
+        st.F.release()
+    if callable(modes):
+        modes = modes()
     full = modes.reshape(len(modes), -1)
     full = np.where(st.asm.is_free, full, 0.0)  # free-dof projection
     V = full[:, st.free].T  # (n_free, k)
