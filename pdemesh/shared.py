@@ -11,6 +11,7 @@ computed it.
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 _FOLDER: Path | None = None
@@ -25,3 +26,17 @@ def set_folder(path) -> None:
     """Set (or, with None, clear) this process's shared folder."""
     global _FOLDER
     _FOLDER = None if path is None else Path(path)
+
+
+def alive(pid: int) -> bool:
+    """Whether process ``pid`` runs (POSIX: signal 0 only checks; on Windows signal 0 is
+    CTRL_C_EVENT, so there every pid counts as alive)."""
+    if os.name != "posix":
+        return True
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except OSError:  # exists, owned by someone else
+        return True
+    return True

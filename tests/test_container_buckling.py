@@ -115,6 +115,84 @@ def test_probe_in_another_process_reads_the_shared_base_modes(model, tmp_path, m
     assert pb._shared_modes(np.array([9.0]).tobytes()) is not None
 
 
+def test_probe_waits_for_base_modes_another_process_claims(model, tmp_path, monkeypatch):
+    """A gradient's base point and probes go out in one batch: the worker evaluating the base
+    point claims it (a .pending file with its pid) until its modes are shared, and a probe in
+    another worker waits for them instead of computing them a second time beside it. A claim
+    of a dead process, or none, means no wait; a base evaluation leaves no claim behind, also
+    when it fails."""
+    import os
+    import threading
+    import time
+
+    from pdemesh import shared
+    from pdemesh.container import probes
+    from pdemesh.errors import AnalysisError
+
+    x = model.x0 + 0.003
+    probe = x.copy()
+    probe[3] += 1e-8
+    monkeypatch.setattr(shared, "_FOLDER", tmp_path)
+    expected = model.evaluate(probe, base=x)[3]  # computes and shares x's modes
+    (path,) = tmp_path.glob("modes-*.npy")
+    assert not list(tmp_path.glob("*.pending"))
+    aside = tmp_path / "aside.npy"
+    path.rename(aside)
+
+    def forget():
+        model.probe_bases.modes_by_design.clear()
+        model.probe_bases.keep_stiffness(x, None)
+
+    def no_analysis(*args, **kwargs):
+        raise AssertionError("the base modes were recomputed instead of awaited")
+
+    # "worker A" (the parent process, alive) claims x; its modes arrive 0.3 s later
+    forget()
+    pending = path.with_suffix(".pending")
+    pending.write_text(str(os.getppid()))
+    monkeypatch.setattr("pdemesh.shell.buckle", no_analysis)
+    timer = threading.Timer(0.3, lambda: (aside.rename(path), pending.unlink()))
+    t0 = time.perf_counter()
+    timer.start()
+    got = model.evaluate(probe, base=x)[3]
+    timer.join()
+    assert time.perf_counter() - t0 >= 0.3
+    assert got["buckling_factor"] == expected["buckling_factor"]
+    assert got["stress"] == expected["stress"]
+    monkeypatch.undo()
+    monkeypatch.setattr(shared, "_FOLDER", tmp_path)
+    # a claim whose process is gone: computed at once, the same bits
+    forget()
+    path.unlink()
+    dead = 2**22 + 12345  # above Linux's default pid_max: no such process
+    assert not shared.alive(dead)
+    pending.write_text(str(dead))
+    assert model.evaluate(probe, base=x)[3]["buckling_factor"] == expected["buckling_factor"]
+    pending.unlink()
+    # the base evaluation claims while it computes, and releases, also when it fails
+    seen = []
+    real = probes.ProbeBases.claim
+
+    def claim(self, xb):
+        out = real(self, xb)
+        seen.append(out is not None and out.exists())
+        return out
+
+    monkeypatch.setattr(probes.ProbeBases, "claim", claim)
+    y = x + 0.001
+    model.evaluate(y, base=y)
+    assert seen == [True] and not list(tmp_path.glob("*.pending"))
+
+    def fails(*args, **kwargs):
+        raise AnalysisError("no convergence")
+
+    monkeypatch.setattr("pdemesh.shell.buckle", fails)
+    z = x + 0.002
+    with pytest.raises(AnalysisError):
+        model.analyse(z, base=z)
+    assert seen == [True, True] and not list(tmp_path.glob("*.pending"))
+
+
 @pytest.mark.slow
 def test_native_and_calculix_buckling_factors_agree(model, ccx):
     """At 3k triangles on a 0.2 mm wall native and CalculiX S6 agree within 5 % (the buckling
@@ -125,10 +203,13 @@ def test_native_and_calculix_buckling_factors_agree(model, ccx):
 
 
 @pytest.mark.slow
-def test_ipopt_log_the_same_with_one_worker_or_two_sharing_modes(tmp_path):
+@pytest.mark.parametrize("backend", ["casadi-ipopt", "scipy-bfgs-al"])
+def test_log_the_same_with_one_worker_or_two_sharing_modes(tmp_path, backend):
     """IPOPT evaluates a base point on its own, then sends its probes to the pool: the worker
     that did not evaluate the base point reads its modes from the pool's shared folder. The
-    log is the same, bit for bit, as with one process."""
+    augmented-Lagrangian backends send a base point and its probes in one batch: a probe
+    waits for the modes of the base point that the other worker is computing. Either way
+    the log is the same, bit for bit, as with one process."""
     from pathlib import Path
 
     import pdemesh.study
@@ -142,7 +223,7 @@ def test_ipopt_log_the_same_with_one_worker_or_two_sharing_modes(tmp_path):
             f'[study]\nout = "{tmp_path / f"out{workers}"}"\n'
             '[mesh]\nn_triangles = 1500\n'
             '[model]\nthickness = 2e-4\nrim_zone = 0.0\nbuckling_min = 3.0\n'
-            f'[optimize]\nbackend = "casadi-ipopt"\nmax_evaluations = 30\nworkers = {workers}\n')
+            f'[optimize]\nbackend = "{backend}"\nmax_evaluations = 30\nworkers = {workers}\n')
         pdemesh.study.run(study, report=False, progress=False, certify=False)
         with pdemesh.study.open(tmp_path / f"out{workers}") as st:
             ev = st.log.evaluation_rows()

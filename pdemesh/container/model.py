@@ -304,8 +304,9 @@ class ContainerModel(Model):
         relative) takes its factors by Rayleigh-Ritz on the base point's modes: exact to
         O(|x - base|^2) (1e-14 relative at the default forward steps, measured against full
         solves), at the cost of the linear solve alone. The base modes come from the base
-        point's own evaluation, or are recomputed the same way, so the answer does not depend
-        on which process evaluated what.
+        point's own evaluation (in a pool, waited for while another worker computes them:
+        :mod:`pdemesh.container.probes`), or are recomputed the same way, so the answer does
+        not depend on which process evaluated what.
         """
         from pdemesh.shell import BucklingResult, buckle
 
@@ -319,20 +320,28 @@ class ContainerModel(Model):
             from pdemesh.shell.native.buckling import rayleigh_ritz
 
             base = np.asarray(base, float)
-            modes = self.probe_bases.modes(base)
-            lam, pre = rayleigh_ritz(model, modes, membrane=self.spec.membrane,
+            # the base modes are asked for after the probe's own linear solve: another worker
+            # may be computing them (ProbeBases.claim), and this one waits for them then
+            lam, pre = rayleigh_ritz(model, lambda: self.probe_bases.modes(base),
+                                     membrane=self.spec.membrane,
                                      base=self.probe_bases.stiffness(base))
+            modes = self.probe_bases.modes(base)  # kept by the call above
             b = BucklingResult(lam, modes[: len(lam)], time.perf_counter() - t1,
                                message="Rayleigh-Ritz on the base point's modes",
                                prebuckling=pre)
         else:
             keep = backend == "native" and x is not None
+            claim = None
             if keep and base is not None:  # a point of an FD gradient: its probes follow
                 options["keep_stiffness"] = True
-            b = buckle(model, n_modes=self.spec.buckling_modes, backend=backend, **options)
-            if keep:
-                self.probe_bases.remember(np.asarray(x, float), b.modes, b.stiffness)
-                b.stiffness = None
+                claim = self.probe_bases.claim(np.asarray(x, float))
+            try:
+                b = buckle(model, n_modes=self.spec.buckling_modes, backend=backend, **options)
+                if keep:
+                    self.probe_bases.remember(np.asarray(x, float), b.modes, b.stiffness)
+                    b.stiffness = None
+            finally:
+                self.probe_bases.release(claim)
         info["buckling_from_base"] = bool(probe)
         lam = np.asarray(b.load_factors, float)
         if lam.size == 0:

@@ -7,18 +7,31 @@ modes from the pool's shared folder (:mod:`pdemesh.shared`), where the evaluatin
 wrote them, or else recomputes them the way the base point's own evaluation computes them;
 its factorised stiffness it always factorises afresh (the same matrix on the same ordering).
 So a probe's value does not depend on which process evaluated what (the same bits).
+
+A gradient's base point and its probes go out in one batch, so while one worker evaluates
+the base point another starts on a probe, before the base modes exist. The evaluating
+worker therefore claims the base point in the shared folder (a ``.pending`` file with its
+process id) until its modes are written; a probe finds the claim and waits for the modes
+(after its own linear solve) instead of computing them a second time beside it: two
+identical eigensolves on the two cores ran each 40 % slower than one alone (memory
+bandwidth). The wait ends when the modes appear, or the claim goes (a failed evaluation) or
+its process dies, or after ``WAIT_MAX`` seconds; then the probe computes the modes itself.
+Waiting changes when a value is ready, never the value.
 """
 
 from __future__ import annotations
 
 import hashlib
 import os
+import time
 
 import numpy as np
 
 from pdemesh import shared
 
 MODE_CACHE = 8  # base points whose buckling modes are kept (in the process, and shared)
+WAIT_POLL = 0.005  # s between looks at the shared folder while another process claims a base
+WAIT_MAX = 600.0  # s at most a probe waits for a claimed base point's modes (then computes)
 
 
 def _shared_path(tag: str, key: bytes):
@@ -92,6 +105,53 @@ class ProbeBases:
         while len(self._written) > MODE_CACHE:
             self._written.pop(0).unlink(missing_ok=True)
 
+    def claim(self, x: np.ndarray):
+        """Claim base point x in the shared folder while this process computes its modes: a
+        ``.pending`` file holding this process's id, or None outside a pool. Give it back
+        with :meth:`release` (also when the evaluation fails)."""
+        path = _shared_path(self.tag, x.tobytes())
+        if path is None:
+            return None
+        pending = path.with_suffix(".pending")
+        tmp = pending.with_name(f"{pending.name}.{os.getpid()}.tmp")
+        try:
+            tmp.write_text(str(os.getpid()))
+            os.replace(tmp, pending)
+        except OSError:
+            tmp.unlink(missing_ok=True)
+            return None
+        return pending
+
+    @staticmethod
+    def release(pending) -> None:
+        """Remove a claim made by :meth:`claim` (None: nothing)."""
+        if pending is not None:
+            pending.unlink(missing_ok=True)
+
+    def _claimant(self, key: bytes) -> int | None:
+        """The id of another live process that claims the design with bytes ``key``, or
+        None."""
+        path = _shared_path(self.tag, key)
+        if path is None:
+            return None
+        try:
+            pid = int(path.with_suffix(".pending").read_text())
+        except (OSError, ValueError):
+            return None
+        return pid if pid != os.getpid() and shared.alive(pid) else None
+
+    def _awaited_modes(self, key: bytes) -> np.ndarray | None:
+        """The shared modes of the design with bytes ``key``: at once if written, else after
+        waiting while another live process claims it (at most WAIT_MAX s); None if they do
+        not come."""
+        deadline = time.monotonic() + WAIT_MAX
+        while True:
+            claimed = self._claimant(key) is not None
+            modes = self._shared_modes(key)  # after the claim: written before it went
+            if modes is not None or not claimed or time.monotonic() > deadline:
+                return modes
+            time.sleep(WAIT_POLL)
+
     def _shared_modes(self, key: bytes) -> np.ndarray | None:
         path = _shared_path(self.tag, key)
         if path is None:
@@ -109,12 +169,12 @@ class ProbeBases:
 
     def modes(self, base: np.ndarray) -> np.ndarray:
         """The buckling modes of design ``base``: kept, else shared by the process that
-        evaluated it, else computed as its evaluation computes them (its stiffness is then
-        kept too)."""
+        evaluated it (waited for while it evaluates it), else computed as its evaluation
+        computes them (its stiffness is then kept too)."""
         key = base.tobytes()
         modes = self.modes_by_design.get(key)
         if modes is None:
-            modes = self._shared_modes(key)
+            modes = self._awaited_modes(key)
             if modes is not None:
                 self._keep(key, modes)
         if modes is None:

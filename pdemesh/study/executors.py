@@ -26,6 +26,7 @@ import tempfile
 from pathlib import Path
 
 from pdemesh.errors import InputError
+from pdemesh.shared import alive
 
 PRELOAD = ["pdemesh.study.workerenv", "numpy", "scipy.sparse", "scipy.sparse.linalg",
            "pdemesh.models", "pdemesh.container", "pdemesh.shell"]
@@ -80,20 +81,6 @@ def _context():
 SHARED_PREFIX = "pdemesh-shared-"
 
 
-def _alive(pid: int) -> bool:
-    """Whether process ``pid`` runs (POSIX: signal 0 only checks; on Windows signal 0 is
-    CTRL_C_EVENT, so there every pid counts as alive and nothing is removed)."""
-    if os.name != "posix":
-        return True
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except OSError:  # exists, owned by someone else
-        return True
-    return True
-
-
 def _shared_folder() -> str:
     """A new folder for the pool's workers to share (:mod:`pdemesh.shared`): in memory
     (/dev/shm) where there is one, else in the system's temporary directory. Its name holds
@@ -103,7 +90,7 @@ def _shared_folder() -> str:
     base = shm if shm.is_dir() and os.access(shm, os.W_OK) else Path(tempfile.gettempdir())
     for old in base.glob(f"{SHARED_PREFIX}*-*"):
         pid = old.name[len(SHARED_PREFIX):].split("-", 1)[0]
-        if pid.isdigit() and not _alive(int(pid)):
+        if pid.isdigit() and not alive(int(pid)):
             shutil.rmtree(old, ignore_errors=True)
     return tempfile.mkdtemp(prefix=f"{SHARED_PREFIX}{os.getpid()}-", dir=base)
 
