@@ -117,9 +117,27 @@ def call_black_box(evaluate, n_eq, n_ineq, pass_base, item):
         else:
             out = evaluate(np.array(x, dtype=float))
     except EvaluationFailed as exc:
-        return (Status.FAILED, np.nan, None, None, exc.info, exc.reason,
-                time.perf_counter() - t0)
-    seconds = time.perf_counter() - t0
+        out = exc
+    return _outcome(out, time.perf_counter() - t0, n_eq, n_ineq)
+
+
+def call_black_box_items(evaluate, evaluate_group, n_eq, n_ineq, item):
+    """Run ("one", (x, base)) through :func:`call_black_box`, or ("group", (xs, base))
+    through ``evaluate_group(xs, base)``; return a list of plain tuples, one per point."""
+    kind, payload = item
+    if kind == "one":
+        return [call_black_box(evaluate, n_eq, n_ineq, True, payload)]
+    xs, base = payload
+    outs = evaluate_group([np.array(x, dtype=float) for x in xs], np.array(base, dtype=float))
+    if len(outs) != len(xs):
+        raise ValueError(f"evaluate_group returned {len(outs)} results for {len(xs)} points")
+    return [_outcome(out, seconds, n_eq, n_ineq) for out, seconds in outs]
+
+
+def _outcome(out, seconds, n_eq, n_ineq):
+    """The plain tuple of one black-box output (or the EvaluationFailed it raised)."""
+    if isinstance(out, EvaluationFailed):
+        return (Status.FAILED, np.nan, None, None, out.info, out.reason, seconds)
     if not isinstance(out, tuple) or len(out) not in (3, 4):
         raise ValueError("evaluate(x) must return (f, eq, ineq) or (f, eq, ineq, info)")
     info = dict(out[3] or {}) if len(out) == 4 else {}
@@ -249,11 +267,23 @@ class Evaluator:
 
     def _run(self, todo, base):
         pb = self.problem
-        fn = functools.partial(call_black_box, pb.evaluate, pb.n_eq, pb.n_ineq, pb.pass_base)
         items = list(todo.items())
-        xs = [(p, base if (pr and base is not None) else p) for _, (p, pr) in items]
         mapper = map if self.executor is None else self.executor.map
-        for (k, (p, pr)), out in zip(items, mapper(fn, xs), strict=True):
+        groups = self._groups(items, base)
+        if groups:
+            fn = functools.partial(call_black_box_items, pb.evaluate, pb.evaluate_group,
+                                   pb.n_eq, pb.n_ineq)
+            per_item = [None] * len(items)
+            for members, outs in zip(groups, mapper(fn, [g[1] for g in groups]), strict=True):
+                for i, out in zip(members[0], outs, strict=True):
+                    per_item[i] = out
+            outs = per_item
+        else:
+            fn = functools.partial(call_black_box, pb.evaluate, pb.n_eq, pb.n_ineq,
+                                   pb.pass_base)
+            xs = [(p, base if (pr and base is not None) else p) for _, (p, pr) in items]
+            outs = mapper(fn, xs)
+        for (k, (p, pr)), out in zip(items, outs, strict=True):
             status, f, eq, ineq, info, reason, seconds = out
             rec = EvaluationRecord(
                 x=p.copy(),
@@ -273,6 +303,44 @@ class Evaluator:
             self._store(k, rec)
             if self.recorder is not None:
                 self.recorder(rec)
+
+    def _groups(self, items, base):
+        """How a batch goes out when the problem evaluates probe groups and the executor
+        asks for ``probe_groups`` of them: its base point alone, then its probes in that many
+        contiguous groups; a list of ((item positions,), ("one" | "group", payload)), or
+        None for one point per call (records keep the batch order either way)."""
+        pb = self.problem
+        n_groups = int(getattr(self.executor, "probe_groups", 0) or 0)
+        if pb.evaluate_group is None or base is None or n_groups < 1:
+            return None
+        bkey = key_of(base)
+        heads = [i for i, (k, (_, pr)) in enumerate(items) if not pr and k == bkey]
+        probes = [i for i, (_, (_, pr)) in enumerate(items) if pr]
+        if not heads or len(probes) < 2 or len(heads) + len(probes) != len(items):
+            return None  # the base point already known, or other points in the batch
+        singles = self._singles(len(probes), n_groups + 1)
+        grouped, alone = probes[: len(probes) - singles], probes[len(probes) - singles:]
+        out = [((heads[0],), ("one", (items[heads[0]][1][0], items[heads[0]][1][0])))]
+        for chunk in np.array_split(np.array(grouped), min(n_groups, len(grouped))):
+            idx = tuple(int(i) for i in chunk)
+            out.append((idx, ("group", ([items[i][1][0] for i in idx], base))))
+        out += [((i,), ("one", (items[i][1][0], base))) for i in alone]
+        return out
+
+    def _singles(self, n_probes: int, workers: int) -> int:
+        """How many of a batch's probes go out one by one after the groups, for the worker
+        of the base point to take when it is done: t with c_b + t c_p = (c_b + P c_p) / W
+        (c_b, c_p: median seconds of the last base points and probes evaluated here; P // 2W
+        before any). Only the partition depends on these timings, never a value."""
+        recent = [r for r in self.records[-50:] if not r.replayed and r.seconds]
+        cb = [r.seconds for r in recent if not r.is_probe]
+        cp = [r.seconds for r in recent if r.is_probe]
+        if not cb or not cp:
+            t = n_probes // (2 * workers)
+        else:
+            cb, cp = float(np.median(cb)), float(np.median(cp))
+            t = round((n_probes * cp / workers - cb * (workers - 1) / workers) / cp)
+        return int(np.clip(t, 0, n_probes - 1))
 
     def _store(self, k, rec):
         self._cache[k] = rec

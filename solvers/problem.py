@@ -34,6 +34,13 @@ class Problem:
     ``pass_base=True`` the black box is called as ``evaluate(x, base=b)``: b is the base point of
     the FD gradient x is a probe of (b = x for a base point), so a model can keep quantities
     such as mesh vertex positions fixed within one gradient.
+    ``evaluate_group(xs, base)`` (optional, with ``pass_base``): the probes xs of one base
+    point evaluated in one call, returning one entry per probe, each ``(output, seconds)``
+    with output what ``evaluate(x, base=base)`` returns or the
+    :class:`solvers.EvaluationFailed` it raises. It must give the same values as
+    ``evaluate``; an executor with ``probe_groups = k`` then receives a gradient's base point
+    alone and its probes in k groups (a model can prepare its probes while another worker
+    evaluates the base point they need). Picklable for process pools, like ``evaluate``.
     A start point outside the bounds is projected onto them (with a warning).
     """
 
@@ -49,9 +56,12 @@ class Problem:
         names: Sequence[str] | None = None,
         typical=None,
         pass_base: bool = False,
+        evaluate_group: Callable | None = None,
     ):
         if not callable(evaluate):
             raise TypeError("evaluate must be callable")
+        if evaluate_group is not None and not (callable(evaluate_group) and pass_base):
+            raise TypeError("evaluate_group must be callable and needs pass_base=True")
         x0 = np.atleast_1d(np.asarray(x0, dtype=float)).copy()
         if x0.ndim != 1 or x0.size == 0:
             raise ValueError(f"x0 must be a non-empty 1-D array, got shape {x0.shape}")
@@ -85,6 +95,7 @@ class Problem:
         self.n_eq, self.n_ineq = int(n_eq), int(n_ineq)
         self.evaluate = evaluate
         self.pass_base = bool(pass_base)
+        self.evaluate_group = evaluate_group
         if typical is None:
             self.typical = np.ones(n)
         else:

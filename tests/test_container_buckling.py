@@ -69,6 +69,43 @@ def test_probe_without_cached_base_modes_gives_the_same_bits(model):
     assert again["buckling_factor"] == a and again["stress"] == s
 
 
+def test_probe_group_gives_the_values_of_one_probe_at_a_time(model, monkeypatch):
+    """``evaluate_group`` (a pool worker's probes of one base point: all analysed up to the
+    base modes, then finished) gives every probe's values bit for bit as ``evaluate`` does,
+    records a failing probe as a failure, and leaves the pause out of the stage seconds."""
+    import solvers
+
+    x = model.x0 + 0.004
+    model.evaluate(x, base=x)
+    probes = [x + 1e-8 * np.eye(len(x))[i] for i in (0, 2, 3)]
+    one = [model.evaluate(p, base=x) for p in probes]
+    model.probe_bases.modes_by_design.clear()  # the group computes the modes once itself
+    model.probe_bases.keep_stiffness(x, None)
+    group = model.evaluate_group(probes, x)
+    for (f, eq, ineq, info), ((gf, geq, gineq, ginfo), seconds) in zip(one, group, strict=True):
+        assert (gf, list(geq), list(gineq)) == (f, list(eq), list(ineq))
+        assert {k: v for k, v in ginfo.items() if not k.startswith("seconds")} == \
+            {k: v for k, v in info.items() if not k.startswith("seconds")}
+        assert ginfo["buckling_from_base"] and seconds >= ginfo["seconds"] > 0
+        assert ginfo["seconds_buckling"] < ginfo["seconds"]
+    # a probe that fails is a failure in its place, the others are unaffected
+    from pdemesh.errors import GeometryError
+
+    real = ContainerModel.design
+    bad = probes[1]
+
+    def design(self, xx):
+        if np.array_equal(xx, bad):
+            raise GeometryError("the design folds the mesh (1 inverted triangles)")
+        return real(self, xx)
+
+    monkeypatch.setattr(ContainerModel, "design", design)
+    group = model.evaluate_group(probes, x)
+    assert isinstance(group[1][0], solvers.EvaluationFailed)
+    assert "folds" in group[1][0].reason
+    assert group[0][0][0] == one[0][0] and group[2][0][0] == one[2][0]
+
+
 def test_probe_in_another_process_reads_the_shared_base_modes(model, tmp_path, monkeypatch):
     """In a pool the process that evaluated a base point shares its modes
     (:mod:`pdemesh.shared`); another process's probe reads them instead of recomputing them

@@ -154,3 +154,73 @@ def test_probes_are_told_their_base_point():
     y = np.array([0.5, 0.5])
     ev.evaluate(y)
     assert np.array_equal(bb.calls[-1][1], y)  # a base point is its own base
+
+
+class _Grouping(_BaseAware):
+    """A black box with ``evaluate_group``; probes with x[0] < 0 fail."""
+
+    def __init__(self):
+        super().__init__()
+        self.groups = []
+
+    def __call__(self, x, *, base):
+        if x[0] < 0:
+            raise solvers.EvaluationFailed("negative", info={"x0": float(x[0])})
+        return super().__call__(x, base=base)
+
+    def group(self, xs, base):
+        self.groups.append(len(xs))
+        out = []
+        for x in xs:
+            try:
+                out.append((self(x, base=base), 0.5))
+            except solvers.EvaluationFailed as exc:
+                out.append((exc, 0.25))
+        return out
+
+
+class _Pool:
+    """A serial executor that asks for probe groups and logs what each map call got."""
+
+    def __init__(self, groups):
+        self.probe_groups, self.items = groups, []
+
+    def map(self, fn, items):
+        items = list(items)
+        self.items.append(items)
+        return [fn(i) for i in items]
+
+
+def test_probe_groups_keep_the_records_of_one_point_per_call():
+    """With an executor asking for probe groups, a gradient's base point goes alone and its
+    probes in groups (plus singles for the base point's worker); the records are those of
+    one point per call, in the batch order, failures included."""
+    def run(executor, group):
+        bb = _Grouping()
+        pb = solvers.Problem(bb, [0.0, 1.0, 2.0, 3.0], -5, 5, pass_base=True,
+                             evaluate_group=bb.group if group else None)
+        ev = solvers.Evaluator(pb, executor=executor)
+        solvers.fd_derivatives(ev, np.array([1e-9, 1.0, 2.0, 3.0]), scheme="central")
+        solvers.fd_derivatives(ev, np.array([0.5, 1.0, 2.0, 3.0]), scheme="forward")
+        return ev.records, bb
+
+    plain, _ = run(None, False)
+    pool = _Pool(1)
+    grouped, bb = run(pool, True)
+    key = [(r.index, r.x.tobytes(), r.f, r.status, r.reason, r.is_probe) for r in plain]
+    assert [(r.index, r.x.tobytes(), r.f, r.status, r.reason, r.is_probe)
+            for r in grouped] == key
+    assert any(r.status != "ok" for r in grouped)  # a failed probe, recorded
+    kinds = [[k for k, _ in batch] for batch in pool.items]
+    assert kinds[0][0] == "one" and "group" in kinds[0]  # base alone, then probes grouped
+    assert sum(bb.groups) + sum(k == "one" for b in kinds for k in b) == len(grouped)
+    # without groups from the executor, or with the base point already known: one per call
+    assert run(_Pool(0), True)[1].groups == []
+    pb = solvers.Problem(bb, [0.0, 1.0], -5, 5, pass_base=True, evaluate_group=bb.group)
+    ev = solvers.Evaluator(pb, executor=_Pool(1))
+    ev.evaluate(np.array([0.5, 1.0]))
+    n = len(bb.groups)
+    solvers.fd_derivatives(ev, np.array([0.5, 1.0]))
+    assert len(bb.groups) == n
+    with pytest.raises(TypeError, match="pass_base"):
+        solvers.Problem(bb, [0.0], -1, 1, evaluate_group=bb.group)

@@ -109,6 +109,17 @@ def calculix_path(ccx: str | None, source: str) -> str:
 BASE_STEP = 1e-6  # largest relative FD step whose buckling factors come from the base modes
 
 
+def _run_to_end(gen, probe_bases):
+    """Drive an analysis generator (``ContainerModel._analysis``): send each base point it
+    pauses for the base point's modes (``ProbeBases.modes``); return what it returns."""
+    try:
+        wanted = next(gen)
+        while True:
+            wanted = gen.send(probe_bases.modes(wanted))
+    except StopIteration as done:
+        return done.value
+
+
 class ContainerModel(Model):
     """The container study as a black box: ``evaluate(x) -> (f, eq, ineq, info)``.
 
@@ -252,7 +263,55 @@ class ContainerModel(Model):
         analysis; buckling_estimate: a known lowest factor (e.g. the native one) that saves
         CalculiX a rescaling run.
         """
+        return _run_to_end(self._analysis(x, mesh=mesh, backend=backend, fe=fe, base=base,
+                                          analysis=analysis, with_buckling=with_buckling,
+                                          buckling_estimate=buckling_estimate),
+                           self.probe_bases)
+
+    def outputs_group(self, xs, base) -> list:
+        """Every output of the FD probes xs of base point ``base`` (``Model.outputs_group``):
+        each probe is analysed up to where it needs the base point's buckling modes (its
+        linear solve included), then the modes are fetched once (in a pool: waited for while
+        another worker computes them, :mod:`pdemesh.container.probes`), then every probe is
+        finished. The values are those of :meth:`outputs`, bit for bit: each probe runs the
+        same steps, only interleaved. Seconds per probe: its own steps, the wait counted to
+        the first."""
+        base = np.asarray(base, dtype=float)
+        out: list = [None] * len(xs)
+        waiting = []
+        for i, x in enumerate(xs):
+            t0 = time.perf_counter()
+            gen = self._analysis(np.asarray(x, dtype=float), base=base)
+            try:
+                waiting.append((i, gen, next(gen)))
+            except StopIteration as done:
+                out[i] = done.value.info
+            except DesignError as exc:
+                out[i] = exc
+            out[i] = (out[i], time.perf_counter() - t0)
+        for i, gen, wanted in waiting:
+            t0 = time.perf_counter()
+            try:
+                gen.send(self.probe_bases.modes(wanted))
+                raise RuntimeError("ContainerModel._analysis paused twice")  # pragma: no cover
+            except StopIteration as done:
+                info = done.value.info
+            except DesignError as exc:  # of the probe, or of its base point's modes
+                info = exc
+            finally:
+                gen.close()
+            out[i] = (info, out[i][1] + time.perf_counter() - t0)
+        return out
+
+    def _analysis(self, x=None, *, mesh: SurfaceMesh | None = None, backend: str | None = None,
+                  fe: bool = True, base=None, analysis: str | None = None,
+                  with_buckling: bool = True, buckling_estimate: float | None = None):
+        """:meth:`analyse` as a generator: a finite-difference probe pauses once, yielding its
+        base point, to be sent that base point's buckling modes (``_run_to_end`` does, or
+        :meth:`outputs_group` for several probes); it returns the ContainerAnalysis.
+        ``info["seconds"]`` leaves out the pause."""
         t0 = time.perf_counter()
+        paused = [0.0]  # seconds spent paused (for the base modes)
         x = self.x0 if x is None else np.asarray(x, dtype=float)
         d = self.design(x)
         m = measure(d.surface, d.curves["p0"], d.curves["p1"])
@@ -284,7 +343,8 @@ class ContainerModel(Model):
             model = self.shell_model(wall, self.element_thickness(d.values, wall.n_triangles),
                                      analysis)
             if self.spec.buckling_min is not None and with_buckling:
-                buckling = self._buckle(model, backend, wall, info, x, base, buckling_estimate)
+                buckling = yield from self._buckle(model, backend, wall, info, x, base,
+                                                   buckling_estimate, paused)
             prebuckling = getattr(buckling, "prebuckling", None)
             if prebuckling is not None and analysis == "elastic":
                 result = prebuckling  # the linear elastic state the buckling analysis solved
@@ -292,13 +352,15 @@ class ContainerModel(Model):
             else:
                 result = self._solve(model, backend, info, analysis)
             info.update(self._stress_outputs(wall, result, thick))
-        info["seconds"] = time.perf_counter() - t0
+        info["seconds"] = time.perf_counter() - t0 - paused[0]
         return ContainerAnalysis(info, d, wall, model, result, self.zones(wall), buckling)
 
     def _buckle(self, model, backend: str, wall: SurfaceMesh, info: dict, x=None, base=None,
-                estimate: float | None = None):
+                estimate: float | None = None, paused: list | None = None):
         """Linear buckling of the rim load: the lowest factor, its KS bound over the computed
         modes (smooth where modes cross), and the first mode's circumferential wave count.
+        A generator (driven by :meth:`_analysis`): a probe pauses for its base point's modes,
+        and adds the seconds of the pause to ``paused[0]``.
 
         A finite-difference probe x of a base point (native solver, |x - base| <= BASE_STEP
         relative) takes its factors by Rayleigh-Ritz on the base point's modes: exact to
@@ -317,16 +379,20 @@ class ContainerModel(Model):
         probe = (backend == "native" and base is not None and x is not None
                  and 0 < np.max(np.abs(x - base) / np.maximum(1.0, np.abs(base))) <= BASE_STEP)
         if probe:
-            from pdemesh.shell.native.buckling import rayleigh_ritz
+            from pdemesh.shell.native.buckling import probe_state, ritz_factors
 
             base = np.asarray(base, float)
-            # the base modes are asked for after the probe's own linear solve: another worker
-            # may be computing them (ProbeBases.claim), and this one waits for them then
-            lam, pre = rayleigh_ritz(model, lambda: self.probe_bases.modes(base),
-                                     membrane=self.spec.membrane,
-                                     base=self.probe_bases.stiffness(base))
-            modes = self.probe_bases.modes(base)  # kept by the call above
-            b = BucklingResult(lam, modes[: len(lam)], time.perf_counter() - t1,
+            # the probe's own linear solve first, then a pause for the base modes: another
+            # worker may be computing them (ProbeBases.claim)
+            st = probe_state(model, membrane=self.spec.membrane,
+                             base=self.probe_bases.stiffness(base))
+            t_pause = time.perf_counter()
+            modes = yield base
+            t_paused = time.perf_counter() - t_pause
+            if paused is not None:
+                paused[0] += t_paused
+            lam, pre = ritz_factors(st, modes)
+            b = BucklingResult(lam, modes[: len(lam)], time.perf_counter() - t1 - t_paused,
                                message="Rayleigh-Ritz on the base point's modes",
                                prebuckling=pre)
         else:
@@ -351,7 +417,8 @@ class ContainerModel(Model):
                                                              self.spec.buckling_rho))
         info["buckling_min"] = self.spec.buckling_min
         info["buckling_waves"] = circumferential_waves(wall, b.modes[0])
-        info["seconds_buckling"] = time.perf_counter() - t1
+        info["seconds_buckling"] = time.perf_counter() - t1 - (0.0 if paused is None
+                                                               else paused[0])
         # of which the linear pre-buckling state (native full solves; None otherwise)
         info["seconds_prebuckling"] = (b.info or {}).get("seconds_prebuckling")
         return b

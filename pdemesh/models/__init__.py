@@ -99,6 +99,10 @@ class ModelRef:
         model = get_model(self.spec)
         return model.evaluate(x, base=base) if model.uses_base else model.evaluate(x)
 
+    def group(self, xs, base):
+        """The model's ``evaluate_group``: FD probes of one base point in one call."""
+        return get_model(self.spec).evaluate_group(xs, base)
+
 
 __all__ = ["MODEL_TYPES", "Constraint", "ModelRef", "ModelSpec", "ModelType", "Output", "Schema",
            "get_model", "model_type", "parse_model"]

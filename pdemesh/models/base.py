@@ -18,6 +18,8 @@ A model is built from its validated configuration and has
 
 from __future__ import annotations
 
+import time
+
 import numpy as np
 
 from pdemesh.errors import DesignError
@@ -28,16 +30,20 @@ from pdemesh.variables import Variables
 class OnDesignMap:
     """Picklable black box over the optimisers' vector: maps it to the full design vector
     (fixed variables inserted, scales undone; :class:`~pdemesh.variables.DesignMap`), then
-    evaluates."""
+    evaluates; ``group`` does the same for ``evaluate_group`` (given as ``evaluate_group``)."""
 
-    def __init__(self, evaluate, design_map, uses_base=False):
+    def __init__(self, evaluate, design_map, uses_base=False, evaluate_group=None):
         self.evaluate, self.map, self.uses_base = evaluate, design_map, uses_base
+        self.evaluate_group = evaluate_group
 
     def __call__(self, z, base=None):
         x = self.map.to_full(z)
         if not self.uses_base:
             return self.evaluate(x)
         return self.evaluate(x, base=None if base is None else self.map.to_full(base))
+
+    def group(self, zs, base):
+        return self.evaluate_group([self.map.to_full(z) for z in zs], self.map.to_full(base))
 
 
 class Model:
@@ -82,6 +88,39 @@ class Model:
         f, eq, ineq = self.schema.evaluate(info, self.reference)
         return f, eq, ineq, info
 
+    def evaluate_group(self, xs, base):
+        """The FD probes xs of base point ``base`` in one call (``solvers.Problem``'s
+        ``evaluate_group``): a list of (``evaluate(x, base)``'s result or the
+        ``solvers.EvaluationFailed`` it raises, seconds). Models whose probes wait for work
+        of the base point (``outputs_group``) prepare them all first."""
+        from solvers import EvaluationFailed
+
+        results = self.outputs_group(xs, base)
+        if len(results) != len(xs):
+            raise ValueError(f"outputs_group gave {len(results)} results for {len(xs)} probes")
+        out = []
+        for info, seconds in results:
+            if isinstance(info, DesignError):
+                info = EvaluationFailed(str(info), info=dict(getattr(info, "info", None) or {}))
+            else:
+                f, eq, ineq = self.schema.evaluate(info, self.reference)
+                info = (f, eq, ineq, info)
+            out.append((info, seconds))
+        return out
+
+    def outputs_group(self, xs, base) -> list:
+        """``outputs(x, base)`` of every probe x: a list of (outputs or the DesignError
+        raised, seconds). Default: one after the other."""
+        out = []
+        for x in xs:
+            t0 = time.perf_counter()
+            try:
+                info = self.outputs(np.asarray(x, dtype=float), base)
+            except DesignError as exc:
+                info = exc
+            out.append((info, time.perf_counter() - t0))
+        return out
+
     def analyse(self, x=None):
         """The full analysis of design x for renders (None: this model has none)."""
         return None
@@ -97,9 +136,13 @@ class Model:
         dm = self.variables.design_map()
         free = dm.free
         ev = evaluate or self.evaluate
+        group = None
+        if self.uses_base:
+            group = self.evaluate_group if evaluate is None else evaluate.group
         if len(free) < len(self.variables) or np.any(dm.scale != 1.0):
-            ev = OnDesignMap(ev, dm, self.uses_base)
+            ev = OnDesignMap(ev, dm, self.uses_base, group)
+            group = None if group is None else ev.group
         return solvers.Problem(ev, dm.to_optimiser(self.x0), dm.to_optimiser(self.lower),
                                dm.to_optimiser(self.upper), n_eq=self.schema.n_eq,
                                n_ineq=self.schema.n_ineq, names=[self.names[i] for i in free],
-                               pass_base=self.uses_base)
+                               pass_base=self.uses_base, evaluate_group=group)

@@ -51,6 +51,7 @@ class SerialExecutor:
 
     workers = 1
     description = "serial"
+    probe_groups = 0  # FD probes one per call (solvers.Evaluator)
 
     def map(self, fn, items):
         return [fn(x) for x in items]
@@ -101,6 +102,9 @@ class PoolExecutor(SerialExecutor):
 
     def __init__(self, workers: int, warm=None):
         self.workers = workers
+        # a gradient's base point goes to one worker and its probes in groups to the others,
+        # which prepare them while it runs (the shared folder brings them its results)
+        self.probe_groups = workers - 1
         self.description = f"process pool ({workers} workers)"
         self.shared = _shared_folder()
         try:

@@ -442,14 +442,26 @@ def rayleigh_ritz(model: ShellModel, modes: np.ndarray, *, membrane: str = DEFAU
     the base come out with an error O(h^2) (1e-16 relative for FD steps of 1e-8) at the cost of
     the linear solve alone (docs/theory.md, "Linear buckling"). ``base``: the base design's
     factorised stiffness, which then solves that linear system too (:class:`BaseStiffness`).
-    ``modes`` may also be a callable that returns them, called after the linear solve (so
-    that a process can wait for modes that another one computes).
+    In two steps: :func:`probe_state` (the linear solve) and :func:`ritz_factors` (the
+    projection on the modes), so that a caller can fetch the modes in between.
     """
+    return ritz_factors(probe_state(model, membrane=membrane, bending=bending, base=base), modes)
+
+
+def probe_state(model: ShellModel, *, membrane: str = DEFAULT_MEMBRANE, bending: str = "dkt",
+                base: BaseStiffness | None = None) -> _PreBuckling:
+    """The linear pre-buckling state of ``model`` for :func:`ritz_factors` (its factorisation
+    released: the state keeps K, the element operators and the membrane forces)."""
     st = _PreBuckling(model, membrane, reverse=False, bending=bending, base=base)
     if st.F is not None:
         st.F.release()
-    if callable(modes):
-        modes = modes()
+        st.F = None
+    return st
+
+
+def ritz_factors(st: _PreBuckling, modes: np.ndarray):
+    """(load factors ascending positive, pre-buckling ShellResult) of the state ``st`` in the
+    span of the modes (k, n, 6): see :func:`rayleigh_ritz`."""
     full = modes.reshape(len(modes), -1)
     full = np.where(st.asm.is_free, full, 0.0)  # free-dof projection
     V = full[:, st.free].T  # (n_free, k)
