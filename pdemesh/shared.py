@@ -1,5 +1,6 @@
 """A folder shared by the worker processes of one local pool, for results that several of
-them would otherwise each compute: the buckling modes of a finite-difference base point
+them would otherwise each compute: the buckling modes of a finite-difference base point, and
+the claim of the worker computing them, which the others wait for
 (:mod:`pdemesh.container.probes`).
 
 The pool (``pdemesh.study.executors.PoolExecutor``) makes the folder, sets it in every worker
