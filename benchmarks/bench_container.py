@@ -17,7 +17,13 @@ fixed against the per-design smoothed mesh, and (on request) the optimisation pe
    black box keeps it near 1 down to small steps.
 3. Whether the optimum moves with per-design smoothing: IPOPT on the 10k study, fixed against
    smooth (mass, thickness, buckling factor, evaluations).
-4. ``PDEMESH_BENCH_OPTIMISE=1``: the default study (16k) under the three core backends, serial
+4. One forward-FD gradient (a base point and its six probes in one batch, as scipy-bfgs-al
+   and NLopt ask for them) on a pool of two workers, at the study mesh (16k): one point per
+   call (the probe worker waits for the base modes) against probe groups (the probe worker
+   prepares its group meanwhile); at the start design and at the thinnest wall of the
+   bounds (0.05 mm wall and bead, where the lowest factors cluster as at the optimum).
+   Medians of ``PDEMESH_BENCH_REPEATS`` gradients at distinct base points.
+5. ``PDEMESH_BENCH_OPTIMISE=1``: the default study (16k) under the three core backends, serial
    FD (about 4 min for IPOPT and 13-15 min for each augmented-Lagrangian backend here).
 """
 
@@ -129,12 +135,46 @@ def per_design_rows(factor: float = 0.625) -> list[dict]:
     return rows
 
 
+def gradient_rows() -> list[dict]:
+    """Seconds of one forward-FD gradient batch on a pool of 2, per design and dispatch."""
+    from pdemesh.models import ModelRef
+    from pdemesh.study.executors import PoolExecutor
+    from pdemesh.study.spec import load
+
+    spec = load(STUDY)
+    ref = ModelRef(spec.model)
+    model = ContainerModel.from_file(STUDY)
+    thin = model.x0.copy()
+    names = [v.name for v in model.variables]
+    for name in ("thickness", "rim_bead.thickness"):
+        thin[names.index(name)] = 5e-5
+    problem = model.problem(ref)
+    dm = model.variables.design_map()
+    rows = []
+    with PoolExecutor(2, warm=ref) as pool:
+        for label, x in (("start", model.x0), ("thinnest wall", thin)):
+            z = dm.to_optimiser(x)
+            for groups in (0, 1):
+                pool.probe_groups = groups
+                ev = solvers.Evaluator(problem, executor=pool)
+                times = []
+                for k in range(REPEATS + 1):  # the first one warms the workers' caches
+                    t0 = time.perf_counter()
+                    solvers.fd_derivatives(ev, z * (1 + 1e-4 * (k + 2 * groups * REPEATS)))
+                    times.append(time.perf_counter() - t0)
+                rows.append({"design": label, "dispatch": "probe groups" if groups else
+                             "one point per call", "triangles": model.base_mesh.n_triangles,
+                             "points": 1 + len(z), "gradient s": statistics.median(times[1:])})
+    return rows
+
+
 def main() -> None:
     print_table("Seconds per evaluation of the default study by stage (start design)",
                 stage_rows())
     print_table("Forward-FD derivative / the one at step 1e-3 (10k triangles)", noise_rows())
     print_table("IPOPT optimum, fixed mapped mesh against per-design smoothing (10k)",
                 per_design_rows())
+    print_table("One forward-FD gradient (base point + probes) on 2 workers", gradient_rows())
     if os.environ.get("PDEMESH_BENCH_OPTIMISE") == "1":
         model = ContainerModel.from_file(STUDY)
         rows = [_optimise(model, b) for b in CORE]
