@@ -88,6 +88,13 @@ def test_probe_group_gives_the_values_of_one_probe_at_a_time(model, monkeypatch)
             {k: v for k, v in info.items() if not k.startswith("seconds")}
         assert ginfo["buckling_from_base"] and seconds >= ginfo["seconds"] > 0
         assert ginfo["seconds_buckling"] < ginfo["seconds"]
+    # prepared one at a time (a large mesh's PREPARED_DOFS budget): the same values
+    import pdemesh.container.model as cm
+
+    monkeypatch.setattr(cm, "PREPARED_DOFS", 1)
+    for (a, _), (b, _) in zip(model.evaluate_group(probes, x), group, strict=True):
+        assert a[0] == b[0] and np.array_equal(a[1], b[1]) and np.array_equal(a[2], b[2])
+    monkeypatch.undo()
     # a probe that fails is a failure in its place, the others are unaffected
     from pdemesh.errors import GeometryError
 

@@ -107,6 +107,7 @@ def calculix_path(ccx: str | None, source: str) -> str:
 
 
 BASE_STEP = 1e-6  # largest relative FD step whose buckling factors come from the base modes
+PREPARED_DOFS = 500_000  # dofs of the probes a group holds paused at once (~1.5 GB at 3 kB/dof)
 
 
 def _run_to_end(gen, probe_bases):
@@ -273,13 +274,24 @@ class ContainerModel(Model):
         each probe is analysed up to where it needs the base point's buckling modes (its
         linear solve included), then the modes are fetched once (in a pool: waited for while
         another worker computes them, :mod:`pdemesh.container.probes`), then every probe is
-        finished. The values are those of :meth:`outputs`, bit for bit: each probe runs the
-        same steps, only interleaved. Seconds per probe: its own steps, the wait counted to
-        the first."""
+        finished (in chunks of at most ``PREPARED_DOFS`` dofs of paused probes: 10 probes of
+        the 16k study). The values are those of :meth:`outputs`, bit for bit: each probe
+        runs the same steps, only interleaved. Seconds per probe: its own steps, the wait
+        counted to the first."""
         base = np.asarray(base, dtype=float)
         out: list = [None] * len(xs)
+        # a paused probe holds its stiffness, element operators and stresses (about 3 kB per
+        # dof): so many are prepared at a time that they hold at most PREPARED_DOFS dofs
+        size = max(1, PREPARED_DOFS // (6 * self.base_mesh.n_vertices))
+        for start in range(0, len(xs), size):
+            self._probe_chunk(xs, base, out, range(start, min(start + size, len(xs))))
+        return out
+
+    def _probe_chunk(self, xs, base, out, chunk) -> None:
+        """Probes ``xs[i]`` for i in chunk: analysed to their pause, then finished."""
         waiting = []
-        for i, x in enumerate(xs):
+        for i in chunk:
+            x = xs[i]
             t0 = time.perf_counter()
             gen = self._analysis(np.asarray(x, dtype=float), base=base)
             try:
@@ -301,7 +313,6 @@ class ContainerModel(Model):
             finally:
                 gen.close()
             out[i] = (info, out[i][1] + time.perf_counter() - t0)
-        return out
 
     def _analysis(self, x=None, *, mesh: SurfaceMesh | None = None, backend: str | None = None,
                   fe: bool = True, base=None, analysis: str | None = None,
