@@ -371,15 +371,16 @@ def test_factorization_solves_and_counts_inertia(solver):
 
 
 def test_factorization_reusing_a_released_ordering_gives_the_same_bits(monkeypatch):
-    """``Factorization.reusing`` skips PARDISO's analysis on the ordering of a released
+    """``spares.reusing`` skips PARDISO's analysis on the ordering of a released
     factorisation with the same pattern; the ordering of a pattern is deterministic, so the
     solution must equal a new factorisation's bit for bit (the buckling values of a design
     must not depend on which design the process factorised before)."""
     if not pardiso_available():
         pytest.skip("pypardiso not installed")
-    from pdemesh.shell.native import linsolve
+    from pdemesh.shell.native import linsolve, spares
 
-    monkeypatch.setattr(linsolve, "_SPARES", [])
+    monkeypatch.setattr(spares, "_SPARES", [])
+
     def stiffness(model):
         el = ShellElements(model)
         ndof = 6 * model.n_nodes
@@ -394,27 +395,26 @@ def test_factorization_reusing_a_released_ordering_gives_the_same_bits(monkeypat
     b = np.random.default_rng(5).standard_normal(U1.shape[0])
     with Factorization(U2) as F:
         fresh = F.solve(b)
-    F1 = Factorization.reusing(U1)
+    F1 = spares.reusing(U1)
     F1.solve(b)
-    F1.release()
-    assert linsolve._SPARES == [F1]
-    F2 = Factorization.reusing(U2)
-    assert F2 is F1 and linsolve._SPARES == []  # the spare's handle, taken out
+    spares.release(F1)
+    assert spares._SPARES == [F1]
+    F2 = spares.reusing(U2)
+    assert F2 is F1 and spares._SPARES == []  # the spare's handle, taken out
     assert np.array_equal(F2.solve(b), fresh)
     # an indefinite matrix raises and leaves the spare for the next call
+    spares.release(F2)
     with pytest.raises(np.linalg.LinAlgError):
-        F2.release()
-        Factorization.reusing((U2 * -1.0).tocsr())
-    assert linsolve._SPARES == [F2]
-    F2.close()  # a closed factorisation leaves the spares
-    assert linsolve._SPARES == []
-    # another pattern gets a new factorisation; at most SPARES are kept, the oldest closed
-    other = Factorization.reusing(sp.triu(sp.identity(4000) * 2.0).tocsr())
-    assert other is not F2
-    kept = [Factorization(U1) for _ in range(linsolve.SPARES + 1)]
+        spares.reusing((U2 * -1.0).tocsr())
+    assert spares._SPARES == [F2]
+    F2.close()  # a closed spare is not reused
+    other = spares.reusing(U2)
+    assert other is not F2 and spares._SPARES == []
+    # at most SPARES are kept, the oldest closed
+    kept = [Factorization(U1) for _ in range(spares.SPARES + 1)]
     for F in kept:
-        F.release()
-    assert linsolve._SPARES == kept[1:] and kept[0]._pt is None
+        spares.release(F)
+    assert spares._SPARES == kept[1:] and kept[0].closed
     for F in [other, *kept]:
         F.close()
 

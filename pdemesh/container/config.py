@@ -265,3 +265,14 @@ def _check_thickness(geometry: GeometryConfig, model: ContainerSpec, variables: 
             warnings.warn(f"{source}: {what} = {t:g} m is {t / radius:.2g} of the rim radius "
                           f"({radius:g} m): not a thin shell; thicknesses are in metres (did you "
                           f"mean {t * 1e-3:g} m = {t:g} mm?)", InputWarning, stacklevel=3)
+
+
+def calculix_path(ccx: str | None, source: str) -> str:
+    """The CalculiX executable ([model] ccx, else $CCX, else ccx on PATH); InputError if none."""
+    from pdemesh.shell.calculix import CalculixNotFound, find_ccx
+
+    try:
+        return find_ccx(ccx)
+    except CalculixNotFound as exc:
+        raise InputError(f"{exc}; or set [model] ccx, --ccx or $CCX", source=source,
+                         key="model.ccx") from None

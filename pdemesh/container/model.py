@@ -25,10 +25,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from pdemesh.container.config import ContainerConfig, ContainerSpec
+from pdemesh.container.config import ContainerConfig, ContainerSpec, calculix_path
 from pdemesh.container.measures import Measures, measure
 from pdemesh.container.outputs import schema
-from pdemesh.container.probes import ProbeBases, model_tag
+from pdemesh.container.probes import ProbeBases, analyse_group, model_tag, run_to_end
+from pdemesh.container.reductions import circumferential_waves, ks_max
 from pdemesh.errors import AnalysisError, DesignError, GeometryError, InputError
 from pdemesh.geometry import Design, build_design, build_mesh
 from pdemesh.meshing import SurfaceMesh, remap_mesh
@@ -64,61 +65,13 @@ def stress_limit(spec: ContainerSpec) -> float:
     return spec.stress_fraction * base
 
 
-def ks_max(values: np.ndarray, rho: float) -> float:
-    """Kreisselmeier-Steinhauser upper bound of max(values): m + log(sum exp(rho (v - m))) / rho.
-
-    rho = 0 gives the true maximum. Over-estimates by at most log(count) / rho.
-    """
-    values = np.ravel(values)
-    m = float(values.max())
-    if rho <= 0:
-        return m
-    return m + float(np.log(np.sum(np.exp(rho * (values - m))))) / rho
-
-
-def circumferential_waves(mesh: SurfaceMesh, mode: np.ndarray) -> int:
-    """Circumferential wave number of a mode (n, 6): the dominant Fourier harmonic of the
-    radial displacement around the mesh row where the mode is largest (0: axisymmetric).
-    A mode localised on part of the circumference has a spread spectrum; its dominant
-    harmonic is still the wave count where it is large."""
-    row = mesh.row[np.argmax(np.linalg.norm(mode[:, :3], axis=1))]
-    sel = np.flatnonzero(mesh.row == row)
-    sel = sel[np.argsort(mesh.uv[sel, 1])]
-    p = mesh.points[sel, :2] - mesh.points[sel, :2].mean(axis=0)
-    radial = np.einsum("ij,ij->i", mode[sel, :2], p / np.linalg.norm(p, axis=1)[:, None])
-    # the row's vertices sit at (nearly) equal arc length around: a plain DFT
-    return int(np.argmax(np.abs(np.fft.rfft(radial))))
-
-
 def _facet_areas(mesh: SurfaceMesh) -> np.ndarray:
     p = mesh.points[mesh.triangles]
     return 0.5 * np.linalg.norm(np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]), axis=1)
 
 
-def calculix_path(ccx: str | None, source: str) -> str:
-    """The CalculiX executable ([model] ccx, else $CCX, else ccx on PATH); InputError if none."""
-    from pdemesh.shell.calculix import CalculixNotFound, find_ccx
-
-    try:
-        return find_ccx(ccx)
-    except CalculixNotFound as exc:
-        raise InputError(f"{exc}; or set [model] ccx, --ccx or $CCX", source=source,
-                         key="model.ccx") from None
-
-
 BASE_STEP = 1e-6  # largest relative FD step whose buckling factors come from the base modes
 PREPARED_DOFS = 500_000  # dofs of the probes a group holds paused at once (~1.5 GB at 3 kB/dof)
-
-
-def _run_to_end(gen, probe_bases):
-    """Drive an analysis generator (``ContainerModel._analysis``): send each base point it
-    pauses for the base point's modes (``ProbeBases.modes``); return what it returns."""
-    try:
-        wanted = next(gen)
-        while True:
-            wanted = gen.send(probe_bases.modes(wanted))
-    except StopIteration as done:
-        return done.value
 
 
 class ContainerModel(Model):
@@ -264,7 +217,7 @@ class ContainerModel(Model):
         analysis; buckling_estimate: a known lowest factor (e.g. the native one) that saves
         CalculiX a rescaling run.
         """
-        return _run_to_end(self._analysis(x, mesh=mesh, backend=backend, fe=fe, base=base,
+        return run_to_end(self._analysis(x, mesh=mesh, backend=backend, fe=fe, base=base,
                                           analysis=analysis, with_buckling=with_buckling,
                                           buckling_estimate=buckling_estimate),
                            self.probe_bases)
@@ -278,47 +231,17 @@ class ContainerModel(Model):
         the 16k study). The values are those of :meth:`outputs`, bit for bit: each probe
         runs the same steps, only interleaved. Seconds per probe: its own steps, the wait
         counted to the first."""
-        base = np.asarray(base, dtype=float)
-        out: list = [None] * len(xs)
         # a paused probe holds its stiffness, element operators and stresses (about 3 kB per
         # dof): so many are prepared at a time that they hold at most PREPARED_DOFS dofs
         size = max(1, PREPARED_DOFS // (6 * self.base_mesh.n_vertices))
-        for start in range(0, len(xs), size):
-            self._probe_chunk(xs, base, out, range(start, min(start + size, len(xs))))
-        return out
-
-    def _probe_chunk(self, xs, base, out, chunk) -> None:
-        """Probes ``xs[i]`` for i in chunk: analysed to their pause, then finished."""
-        waiting = []
-        for i in chunk:
-            x = xs[i]
-            t0 = time.perf_counter()
-            gen = self._analysis(np.asarray(x, dtype=float), base=base)
-            try:
-                waiting.append((i, gen, next(gen)))
-            except StopIteration as done:
-                out[i] = done.value.info
-            except DesignError as exc:
-                out[i] = exc
-            out[i] = (out[i], time.perf_counter() - t0)
-        for i, gen, wanted in waiting:
-            t0 = time.perf_counter()
-            try:
-                gen.send(self.probe_bases.modes(wanted))
-                raise RuntimeError("ContainerModel._analysis paused twice")  # pragma: no cover
-            except StopIteration as done:
-                info = done.value.info
-            except DesignError as exc:  # of the probe, or of its base point's modes
-                info = exc
-            finally:
-                gen.close()
-            out[i] = (info, out[i][1] + time.perf_counter() - t0)
+        return analyse_group(lambda x: self._analysis(x, base=base), xs, self.probe_bases,
+                             size)
 
     def _analysis(self, x=None, *, mesh: SurfaceMesh | None = None, backend: str | None = None,
                   fe: bool = True, base=None, analysis: str | None = None,
                   with_buckling: bool = True, buckling_estimate: float | None = None):
         """:meth:`analyse` as a generator: a finite-difference probe pauses once, yielding its
-        base point, to be sent that base point's buckling modes (``_run_to_end`` does, or
+        base point, to be sent that base point's buckling modes (``probes.run_to_end`` does, or
         :meth:`outputs_group` for several probes); it returns the ContainerAnalysis.
         ``info["seconds"]`` leaves out the pause."""
         t0 = time.perf_counter()
@@ -390,7 +313,7 @@ class ContainerModel(Model):
         probe = (backend == "native" and base is not None and x is not None
                  and 0 < np.max(np.abs(x - base) / np.maximum(1.0, np.abs(base))) <= BASE_STEP)
         if probe:
-            from pdemesh.shell.native.buckling import probe_state, ritz_factors
+            from pdemesh.shell.native.prebuckling import probe_state, ritz_factors
 
             base = np.asarray(base, float)
             # the probe's own linear solve first, then a pause for the base modes: another

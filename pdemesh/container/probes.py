@@ -28,6 +28,7 @@ import time
 import numpy as np
 
 from pdemesh import shared
+from pdemesh.errors import DesignError
 
 MODE_CACHE = 8  # base points whose buckling modes are kept (in the process, and shared)
 WAIT_POLL = 0.005  # s between looks at the shared folder while another process claims a base
@@ -190,8 +191,53 @@ class ProbeBases:
         """The factorised stiffness of design ``base`` (``native.buckling.BaseStiffness``):
         the one its own evaluation kept, else factorised now (the same matrix on the same
         ordering, so the same numbers)."""
-        from pdemesh.shell.native.buckling import BaseStiffness
+        from pdemesh.shell.native.prebuckling import BaseStiffness
 
         if self._stiffness is None or self._stiffness[0] != base.tobytes():
             self.keep_stiffness(base, BaseStiffness(self._shell_model(base), self.membrane))
         return self._stiffness[1]
+
+
+def run_to_end(gen, probe_bases: ProbeBases):
+    """Drive an analysis generator (``ContainerModel._analysis``): send each base point it
+    pauses for the base point's modes (``ProbeBases.modes``); return what it returns."""
+    try:
+        wanted = next(gen)
+        while True:
+            wanted = gen.send(probe_bases.modes(wanted))
+    except StopIteration as done:
+        return done.value
+
+
+def analyse_group(analysis, xs, probe_bases: ProbeBases, size: int) -> list:
+    """(outputs or the DesignError raised, seconds) of every probe x in xs, ``analysis(x)``
+    being its analysis generator: in rounds of ``size`` probes, each run to its pause (where
+    it needs the base modes), then all finished with the modes (fetched, or waited for, once).
+    The seconds are each probe's own steps; a wait counts to the first of its round."""
+    out: list = [None] * len(xs)
+    for start in range(0, len(xs), size):
+        waiting = []
+        for i in range(start, min(start + size, len(xs))):
+            t0 = time.perf_counter()
+            gen = analysis(np.asarray(xs[i], dtype=float))
+            try:
+                waiting.append((i, gen, next(gen)))
+                info = None
+            except StopIteration as done:
+                info = done.value.info
+            except DesignError as exc:
+                info = exc
+            out[i] = (info, time.perf_counter() - t0)
+        for i, gen, wanted in waiting:
+            t0 = time.perf_counter()
+            try:
+                gen.send(probe_bases.modes(wanted))
+                raise RuntimeError("an analysis paused twice")  # pragma: no cover
+            except StopIteration as done:
+                info = done.value.info
+            except DesignError as exc:  # of the probe, or of its base point's modes
+                info = exc
+            finally:
+                gen.close()
+            out[i] = (info, out[i][1] + time.perf_counter() - t0)
+    return out

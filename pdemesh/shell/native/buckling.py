@@ -1,4 +1,5 @@
-"""Linear buckling with the native element: pre-buckling solve, geometric stiffness, eigensolve.
+"""Linear buckling with the native element: the eigensolve on the linear pre-buckling state
+(solve, membrane forces, geometric stiffness: :mod:`.prebuckling`).
 
 One job: the lowest positive load factors lambda of ``(K + lambda K_g) phi = 0`` for a model,
 K the linear elastic stiffness, K_g the geometric stiffness (``geometric``) of the membrane
@@ -32,15 +33,22 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 from threadpoolctl import threadpool_limits
 
-from pdemesh.errors import AnalysisError, SingularStiffnessError
+from pdemesh.errors import AnalysisError
 
-from ..model import DOF_PER_NODE, BucklingResult, ShellModel, ShellResult, normalise_modes
-from .assembly import Assembler
-from .element import DEFAULT_MEMBRANE, ShellElements
-from .frames import GAUSS_W
-from .geometric import geometric_stiffness, membrane_forces, projected_geometric
+from ..model import DOF_PER_NODE, BucklingResult, ShellModel, normalise_modes
+from .element import DEFAULT_MEMBRANE
 from .linsolve import Factorization
-from .section import LayeredSection, element_fields
+from .prebuckling import (  # noqa: F401 (BaseStiffness, rayleigh_ritz: public here too)
+    NONE_TOL,
+    BaseStiffness,
+    _free_stiffness,
+    _PreBuckling,
+    _symmetric,
+    probe_state,
+    rayleigh_ritz,
+    ritz_factors,
+)
+from .spares import release
 
 SHIFT = 0.99  # first sigma / lambda_est (lambda_est >= lambda_1 always: see _estimate)
 SHIFT_STEP = 0.01  # first relative reduction of sigma when a factor lies below it
@@ -49,43 +57,9 @@ SHIFT_BACKOFF = 0.7  # ... down to sigma x SHIFT_BACKOFF per failure
 SHIFT_COARSE = 0.95  # first sigma / lambda_est where failed tries are dear (then x 0.7)
 COARSE_MIN = 20_000  # free dofs from which a failed SuperLU try (a whole LU) counts as dear
 ESTIMATE_STEPS = 20  # Lanczos steps of the estimate (an upper bound at any step count)
-NONE_TOL = 1e-2  # 1/lambda below NONE_TOL * scale: no positive factor (see _scale)
 TENSION_TOL = 1e-12  # principal membrane forces >= -TENSION_TOL max|N| everywhere: tension only
 MAX_HALVINGS = 40  # shift reductions before giving up (each means sigma was above lambda_1)
-RESIDUAL_TOL = 1e-6  # |K u - f| / |f| above which the pre-buckling solve counts as singular
 SEED = 20240611  # fixed Lanczos start vectors: the same model gives the same numbers
-REFINE_STEPS = 4  # refinement steps of a BaseStiffness solve before factorising afresh
-REFINE_TOL = 1e-10  # |f - K u| / |f| a refined solve must reach (a direct one: ~3e-13)
-
-
-def _symmetric(U: sp.csr_matrix) -> sp.csr_matrix:
-    """Both triangles from an upper triangle."""
-    return (U + sp.triu(U, k=1).T).tocsr()
-
-
-def _upper_free(asm: Assembler, Ke: np.ndarray, free: np.ndarray) -> sp.csr_matrix:
-    U = asm.upper(Ke)[free][:, free]
-    U.sort_indices()
-    return U
-
-
-def _prebuckling(model, el, asm, u, f) -> ShellResult:
-    """The linear elastic static result of the pre-buckling state (stresses on 8 layers)."""
-    sec = LayeredSection(model.material, el.t, len(GAUSS_W), 8)
-    e = el.strains(u)
-    sig = sec.point_strains(e) @ sec.C.T
-    fint = asm.vector(el.internal_force(np.einsum("mij,mgj->mgi", sec.S0, e), u))
-    reac = np.where(asm.is_free, 0.0, fint - f)
-    n = model.n_nodes
-    return ShellResult(
-        displacement=u.reshape(n, DOF_PER_NODE),
-        reactions=reac.reshape(n, DOF_PER_NODE),
-        converged=True,
-        iterations=1,
-        seconds=0.0,
-        message="linear elastic pre-buckling state",
-        **element_fields(sec, sig, np.zeros(sec.shape)),
-    )
 
 
 def _scale(G, K) -> float:
@@ -217,7 +191,7 @@ def _buckle(
                 stiffness = BaseStiffness.wrap(F, free, Uk.shape)
                 F = st.F = None
         if F is not None:
-            F.release()  # before the count: one factorisation in use at a time
+            release(F)  # before the count: one factorisation in use at a time
             F = st.F = None
         if not len(lam):
             none.message = ("no positive buckling factor: the compressive membrane forces are "
@@ -317,155 +291,3 @@ def _shift_invert(K, G, F, Uk, Ug, n_modes, sigma, tol, ncv, scale, info):
     return lam[order], phi[:, order]
 
 
-def _free_stiffness(model: ShellModel, membrane: str, bending: str):
-    """(elements, free dofs, assembler, upper triangle of the free-dof K) of a model."""
-    el = ShellElements(model, membrane, bending)
-    ndof = DOF_PER_NODE * model.n_nodes
-    free_mask = np.ones(ndof, dtype=bool)
-    free_mask[model.fixed_dofs()] = False
-    free = np.flatnonzero(free_mask)
-    asm = Assembler(el.dofs, free, ndof)
-    Ke = el.stiffness(LayeredSection(model.material, el.t, len(GAUSS_W), 8).S0)
-    return el, free, asm, _upper_free(asm, Ke, free)
-
-
-def _factor(U: sp.csr_matrix) -> Factorization:
-    """Cholesky of the free-dof stiffness, on a released factorisation's ordering when one
-    has its pattern (``Factorization.reusing``: a design of the same mesh)."""
-    try:
-        return Factorization.reusing(U, definite=True)
-    except np.linalg.LinAlgError as exc:
-        raise SingularStiffnessError(
-            f"singular stiffness: are the supports sufficient? ({exc})") from exc
-
-
-class BaseStiffness:
-    """The factorised free-dof stiffness K_b of a base design, for the linear solves of the
-    designs a finite-difference step away (:func:`rayleigh_ritz` with ``base=``).
-
-    K u = f is solved by iterative refinement with K_b: u = K_b^-1 f, then
-    u <- u + K_b^-1 (f - K u) until the residual stops falling tenfold per step (round-off).
-    Each step multiplies the error by about |K - K_b| / |K| (1e-8 relative at the kit's
-    forward FD steps): on the 16k-triangle study the relative residual goes 7e-8, 2e-13,
-    then stays (a direct solve leaves 3e-13), for three solves with the factor instead of a
-    factorisation (0.22 s of a 0.73 s probe). The probe's round-off is then correlated with
-    the base point's, which can only help the FD difference. A design whose residual does
-    not reach ``REFINE_TOL`` within ``REFINE_STEPS``, or with another dof pattern, is
-    factorised afresh. ``close()`` releases the factorisation.
-    """
-
-    def __init__(self, model: ShellModel, membrane: str = DEFAULT_MEMBRANE,
-                 bending: str = "dkt"):
-        _, self.free, _, Uk = _free_stiffness(model, membrane, bending)
-        self.shape = Uk.shape
-        self.F = _factor(Uk)
-
-    @classmethod
-    def wrap(cls, F: Factorization, free: np.ndarray, shape: tuple) -> BaseStiffness:
-        """One around an existing factorisation of K on the free dofs ``free``."""
-        self = cls.__new__(cls)
-        self.F, self.free, self.shape = F, free, shape
-        return self
-
-    def solve(self, K: sp.csr_matrix, free: np.ndarray, b: np.ndarray) -> np.ndarray | None:
-        """u with K u = b on the free dofs ``free``, or None when refinement does not settle
-        (another pattern, or K too far from K_b)."""
-        if K.shape != self.shape or not np.array_equal(free, self.free):
-            return None
-        u = self.F.solve(b)
-        r = b - K @ u
-        rn = np.linalg.norm(r)
-        for _ in range(REFINE_STEPS):
-            u += self.F.solve(r)
-            r = b - K @ u
-            new = np.linalg.norm(r)
-            if not new <= 0.1 * rn:  # no longer falling: at round-off
-                rn = min(rn, new)
-                break
-            rn = new
-        return u if rn <= REFINE_TOL * np.linalg.norm(b) else None
-
-    def close(self) -> None:
-        """Done with it: the factorisation is released (kept as a spare for the next design's
-        ordering, ``Factorization.release``)."""
-        self.F.release()
-
-
-class _PreBuckling:
-    """The linear pre-buckling state of a model: element operators, the factorisation of the
-    free-dof stiffness K (kept for the eigensolver; None when a :class:`BaseStiffness`
-    solved it), displacements, result, membrane forces."""
-
-    def __init__(self, model: ShellModel, membrane: str, reverse: bool, bending: str = "dkt",
-                 base: BaseStiffness | None = None):
-        el, free, asm, Uk = _free_stiffness(model, membrane, bending)
-        self.el, self.free, self.asm, self.Uk = el, free, asm, Uk
-        self.ndof = ndof = DOF_PER_NODE * model.n_nodes
-        f = (-1.0 if reverse else 1.0) * model.loads.reshape(-1)
-        if not np.any(f[free]):
-            raise ValueError("buckle: the model has no load on its free dofs (model.loads is "
-                             "zero)")
-        self.K = _symmetric(self.Uk)
-        uf = None if base is None else base.solve(self.K, free, f[free])
-        # K now; K - sigma G later, on the same ordering (Factorization.refactor)
-        self.F = None if uf is not None else _factor(self.Uk)
-        try:
-            if uf is None:
-                uf = self.F.solve(f[free])
-            res = np.linalg.norm(self.K @ uf - f[free]) / np.linalg.norm(f[free])
-            if not res <= RESIDUAL_TOL:  # as in static.solve_native: a numerically singular K
-                raise SingularStiffnessError(
-                    f"singular stiffness: are the supports sufficient? (relative residual of "
-                    f"the linear solve {res:.1e})")
-        except BaseException:
-            if self.F is not None:
-                self.F.close()
-            raise
-        u = np.zeros(ndof)
-        u[free] = uf
-        self.pre = _prebuckling(model, el, asm, u, f)
-        self.N = membrane_forces(el, model.material, u)
-
-    def geometric(self) -> tuple[sp.csr_matrix, sp.csr_matrix]:
-        """(upper triangle of K_g, G = -K_g with both triangles) on the free dofs."""
-        Ug = _upper_free(self.asm, geometric_stiffness(self.el, self.N), self.free)
-        return Ug, -_symmetric(Ug)
-
-
-def rayleigh_ritz(model: ShellModel, modes: np.ndarray, *, membrane: str = DEFAULT_MEMBRANE,
-                  bending: str = "dkt", base: BaseStiffness | None = None):
-    """Buckling factors of ``model`` in the span of given modes (k, n, 6), and the linear
-    pre-buckling result: (load_factors ascending positive, ShellResult).
-
-    For finite-difference probes of a design whose base point's modes are known: the Rayleigh
-    quotient is stationary at the eigenvectors, so the factors of a design perturbed by h from
-    the base come out with an error O(h^2) (1e-16 relative for FD steps of 1e-8) at the cost of
-    the linear solve alone (docs/theory.md, "Linear buckling"). ``base``: the base design's
-    factorised stiffness, which then solves that linear system too (:class:`BaseStiffness`).
-    In two steps: :func:`probe_state` (the linear solve) and :func:`ritz_factors` (the
-    projection on the modes), so that a caller can fetch the modes in between.
-    """
-    return ritz_factors(probe_state(model, membrane=membrane, bending=bending, base=base), modes)
-
-
-def probe_state(model: ShellModel, *, membrane: str = DEFAULT_MEMBRANE, bending: str = "dkt",
-                base: BaseStiffness | None = None) -> _PreBuckling:
-    """The linear pre-buckling state of ``model`` for :func:`ritz_factors` (its factorisation
-    released: the state keeps K, the element operators and the membrane forces)."""
-    st = _PreBuckling(model, membrane, reverse=False, bending=bending, base=base)
-    if st.F is not None:
-        st.F.release()
-        st.F = None
-    return st
-
-
-def ritz_factors(st: _PreBuckling, modes: np.ndarray):
-    """(load factors ascending positive, pre-buckling ShellResult) of the state ``st`` in the
-    span of the modes (k, n, 6): see :func:`rayleigh_ritz`."""
-    full = modes.reshape(len(modes), -1)
-    full = np.where(st.asm.is_free, full, 0.0)  # free-dof projection
-    V = full[:, st.free].T  # (n_free, k)
-    Kr, Gr = V.T @ (st.K @ V), -projected_geometric(st.el, st.N, full)
-    mu, _ = sla.eigh(Gr, Kr)  # K v = lambda G v  <=>  G v = (1 / lambda) K v
-    mu = mu[mu > NONE_TOL * np.abs(mu).max()]
-    return np.sort(1.0 / mu), st.pre

@@ -37,8 +37,6 @@ SOLVER = "auto"  # "auto" (PARDISO when importable and n >= PARDISO_MIN, else Su
 PARDISO_MIN = 3000  # below this SuperLU is faster (PARDISO's threading overhead ~10 ms)
 REPRODUCIBLE = True  # bit-reproducible PARDISO (CNR, else one thread); read at first use
 PARDISO_THREADS = 1  # MKL threads of a PARDISO call; None: MKL's default (all cores)
-SPARES = 2  # released PARDISO factorisations a process keeps for their orderings (reusing)
-SPARE_MAX_MIB = 256  # ... each at most this large (the 16k study mesh's K: 99 MiB)
 
 # MKL service constants (mkl_service.h)
 _MKL_CBWR_BRANCH = 1
@@ -424,42 +422,16 @@ class Factorization:
             self.solver = "superlu"
             self._factor_superlu(U)
 
-    @classmethod
-    def reusing(cls, U: sp.csr_matrix, *, definite: bool = True) -> Factorization:
-        """A factorisation of ``U`` like ``Factorization(U, definite=...)``, on the ordering
-        of a :meth:`release`-d one with the same sparsity pattern when there is one: only the
-        numerical phase runs (the analysis, half the cost of a factorisation of the 16k
-        study mesh, is skipped). PARDISO's ordering of a pattern is deterministic, so the
-        numbers are those of a new factorisation, bit for bit (tested). LinAlgError as for a
-        new one (the spare is kept for the next call)."""
-        U = U.tocsr()
-        U.sort_indices()
-        for i, F in enumerate(_SPARES):
-            if (F.definite == definite and F.n == U.shape[0]
-                    and np.array_equal(U.indptr + 1, F._ia)
-                    and np.array_equal(U.indices + 1, F._ja)):
-                del _SPARES[i]
-                try:
-                    F.refactor(U)
-                except np.linalg.LinAlgError:
-                    F.release()
-                    raise
-                return F
-        return cls(U, definite=definite)
+    @property
+    def closed(self) -> bool:
+        """True once :meth:`close` ran (PARDISO; SuperLU ones never close)."""
+        return self.solver == "pardiso" and self._pt is None
 
-    def release(self) -> None:
-        """Done with this factorisation: a PARDISO one is kept as a spare for
-        :meth:`reusing` (the process's ``SPARES`` latest, each at most ``SPARE_MAX_MIB``;
-        older ones are closed), anything else is closed."""
-        if (self.solver != "pardiso" or self._pt is None or SPARES < 1
-                or self.memory_kib > SPARE_MAX_MIB * 1024):
-            self.close()
-            return
-        if any(F is self for F in _SPARES):
-            return
-        _SPARES.append(self)
-        while len(_SPARES) > SPARES:
-            _SPARES.pop(0).close()
+    def same_pattern(self, U: sp.csr_matrix) -> bool:
+        """Whether U (CSR, sorted) has this PARDISO factorisation's pattern (and ordering)."""
+        return (self.solver == "pardiso" and not self.closed and U.shape[0] == self.n
+                and np.array_equal(U.indptr + 1, self._ia)
+                and np.array_equal(U.indices + 1, self._ja))
 
     # -- PARDISO: its own handle pt and iparm, the library function of the shared solver
     def _factor_pardiso(self, ps, U):
@@ -571,10 +543,6 @@ class Factorization:
 
     def close(self):
         """Release PARDISO's memory of this factorisation (idempotent)."""
-        for i, F in enumerate(_SPARES):
-            if F is self:
-                del _SPARES[i]
-                break
         if self._pt is not None:
             try:
                 self._call(-1, np.zeros((self.n, 1)))
@@ -590,6 +558,3 @@ class Factorization:
     def __del__(self):
         with contextlib.suppress(Exception):
             self.close()
-
-
-_SPARES: list[Factorization] = []  # released PARDISO factorisations (Factorization.release)
