@@ -274,8 +274,9 @@ class Evaluator:
             fn = functools.partial(call_black_box_items, pb.evaluate, pb.evaluate_group,
                                    pb.n_eq, pb.n_ineq)
             per_item = [None] * len(items)
-            for members, outs in zip(groups, mapper(fn, [g[1] for g in groups]), strict=True):
-                for i, out in zip(members[0], outs, strict=True):
+            results = mapper(fn, [payload for _, payload in groups])
+            for (positions, _), outs in zip(groups, results, strict=True):
+                for i, out in zip(positions, outs, strict=True):
                     per_item[i] = out
             outs = per_item
         else:
