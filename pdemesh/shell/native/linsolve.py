@@ -517,13 +517,7 @@ class Factorization:
         """
         U = U.tocsr()
         U.sort_indices()
-        same = (
-            self.solver == "pardiso"
-            and self._pt is not None
-            and np.array_equal(U.indptr + 1, self._ia)
-            and np.array_equal(U.indices + 1, self._ja)
-        )
-        if not same:
+        if not self.same_pattern(U):
             self.close()
             self.__init__(U, definite=self.definite, solver=self.solver)
             return
