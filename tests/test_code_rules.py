@@ -39,7 +39,6 @@ EXCEPTIONS = {
     "pdemesh.shell.native.analysis.corotational:current_frames": (
         87, 3, "the element frames of the corotational update, vectorised over elements; its "
                "steps share the same (n, 3, 3) work arrays"),
-    "pdemesh.shell.native.analysis.pathfollow:arc_length": (174, 16, _DRIVER),
     "pdemesh.verification.reference_roof:_harmonic": (
         38, 10, "one Fourier harmonic of the roof series: the shell constants travel together"),
     "pdemesh.verification.reference_roof:scordelis_lo_deflection": (27, 10, _KEYWORDS),

@@ -93,6 +93,7 @@ class ArcLength:
     psi                 load weight of the constraint (0: cylindrical)
     plateau             stiffness ratio below which the path is on a collapse plateau
     stop_at_plateau     stop there instead of running on to the step budget
+    refine_limits       locate each extremum of the load factor on its arc (regula falsi)
     """
 
     max_steps: int = 200
@@ -101,6 +102,15 @@ class ArcLength:
     psi: float = 0.0
     plateau: float = 1e-3
     stop_at_plateau: bool = False
+    refine_limits: bool = True
+
+    def __post_init__(self):
+        for name in ("max_steps", "desired_iterations"):
+            if not (isinstance(getattr(self, name), int) and getattr(self, name) >= 1):
+                raise ValueError(f"{name} must be >= 1, got {getattr(self, name)!r}")
+        if not (self.max_arc >= 1.0 and self.psi >= 0.0):
+            raise ValueError(f"need max_arc >= 1 and psi >= 0, got {self.max_arc!r}, "
+                             f"{self.psi!r}")
 
 
 OPTION_TYPES = (Section, Newton, ArcLength)

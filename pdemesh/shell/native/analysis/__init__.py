@@ -6,8 +6,10 @@ linearproblem   LinearShellProblem: the small-displacement elasto-plastic shell 
                 problem (residual, tangent, update, commit)
 static          solve_native (small displacements): one direct solve, or load control of
                 the LinearShellProblem
-loadcontrol     the one Newton iteration and increment controller of load control (either
-                geometry), and solve_nonlinear
+iteration       the one Newton iteration of every driver: the loop, its tests, the
+                fixed-load correction
+loadcontrol     the increment controller of load control (either geometry), newton at a
+                fixed load, and solve_nonlinear
 rotations       finite rotations: quaternions, pseudo-vectors, the H matrix and its derivative
 corotational    EICR kinematics of the facet: corotated frames, deformational dofs, the
                 consistent tangent

@@ -5,8 +5,9 @@ interface ``pathfollow.PathProblem`` (residual, tangent, update, commit): the pr
 the forward tangent (its sign from the projection on the last increment), Newton iterations
 on the constraint |du|^2 + c dlam^2 = dl^2 with the load-factor correction from its quadratic
 (root closest to the current direction), Newton at a fixed load factor (landing on lam = 1),
-and the location of an extremum of the load factor by regula falsi on the arc. See
-docs/theory.md, "Arc-length path following".
+and the location of an extremum of the load factor by regula falsi on the arc. Every Newton
+iteration is the shared one of ``iteration.iterate``, with the arc corrector or the
+fixed-load rule. See docs/theory.md, "Arc-length path following".
 """
 
 from __future__ import annotations
@@ -15,6 +16,9 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+
+from pdemesh.shell.native.analysis.iteration import CorrectionFailed, FixedLoad, iterate
+from pdemesh.shell.options import Newton
 
 LAND_EPS = 1e-12  # a converged load factor this close below 1 counts as arrived (round-off)
 
@@ -34,20 +38,75 @@ class Point:
     negative: int | None = None
 
 
+class Refactorising:
+    """``solve(state, r) -> K(state)^-1 r`` over an indefinite ``linsolve.SymmetricSolver``
+    (factorised anew at each call; ``factorisations`` counts them): the linear solves of the
+    fixed-load rule ``iteration.FixedLoad`` in arc length."""
+
+    def __init__(self, problem, solver):
+        self.p, self.lin, self.factorisations = problem, solver, 0
+
+    def solve(self, state, r: np.ndarray) -> np.ndarray:
+        self.factorisations += 1
+        self.lin.factorize(self.p.tangent(state))
+        return self.lin.solve(r)
+
+
+class ArcCorrector:
+    """The correction on the arc-length constraint |du|^2 + c dlam^2 = dl^2 from the
+    predicted increment (du, dlam) of committed point ``base``: the two solves
+    K [du_r, du_t] = [-r, f_ref] and the load-factor correction from the constraint's
+    quadratic, the root keeping the increment closest in direction (the rule of
+    ``iteration.iterate``; ``lam`` = base.lam + dlam moves with each correction)."""
+
+    def __init__(self, stepper: ArcStepper, base: Point, du: np.ndarray, dlam: float, dl: float):
+        self.fo, self.base, self.du, self.dlam, self.dl = stepper, base, du, dlam, dl
+
+    @property
+    def lam(self) -> float:
+        return self.base.lam + self.dlam
+
+    def correction(self, state, r: np.ndarray) -> np.ndarray:
+        fo, du, dlam, c = self.fo, self.du, self.dlam, self.fo.c
+        fo.solves += 1
+        try:
+            fo.lin.factorize(fo.p.tangent(state))
+            X = fo.lin.solve(np.column_stack([-r, fo.f]))
+        except np.linalg.LinAlgError as exc:
+            raise CorrectionFailed(f"tangent solve failed ({exc})") from None
+        dur, dut = X[:, 0], X[:, 1]
+        du1 = du + dur
+        a = fo.dot(dut, dut) + c
+        b = 2.0 * (fo.dot(dut, du1) + c * dlam)
+        cc = fo.dot(du1, du1) + c * dlam**2 - self.dl**2
+        disc = b * b - 4.0 * a * cc
+        if not disc >= 0:
+            raise CorrectionFailed("complex roots of the arc-length constraint")
+        q = -0.5 * (b + np.copysign(np.sqrt(disc), b))
+        roots = (q / a, cc / q) if q != 0 else (0.0, 0.0)
+        # the root whose new increment is closest in direction to the current one
+        cosines = [fo.dot(du1 + x * dut, du) + c * (dlam + x) * dlam for x in roots]
+        x = roots[int(np.argmax(cosines))]
+        ddu = dur + x * dut
+        self.du, self.dlam = du + ddu, dlam + x
+        return ddu
+
+
 class ArcStepper:
     """The numerical steps of one arc-length run on ``problem`` with the factorisations of
-    ``solver`` (a ``linsolve.SymmetricSolver``): tangent data at a point, one arc step,
-    Newton at a fixed load factor, limit point location. ``c`` is the load-factor weight of
-    the constraint, ``solves`` counts factorisations, ``message`` says why a step failed."""
+    ``solver`` (a ``linsolve.SymmetricSolver``) and the Newton iteration of ``newton``
+    (``options.Newton``: tol on |r| / |f_ref|, max_iterations): tangent data at a point, one
+    arc step, Newton at a fixed load factor, limit point location; every iteration is
+    ``iteration.iterate``. ``c`` is the load-factor weight of the constraint, ``solves``
+    counts factorisations, ``message`` says why a step failed."""
 
-    def __init__(self, problem, solver, tol, max_iterations, weights):
+    def __init__(self, problem, solver, newton: Newton, weights):
         self.p = problem
         self.lin = solver
+        self.newton = newton
         self.f = np.asarray(problem.f_ref, dtype=float)
         self.w = None if weights is None else np.asarray(weights, dtype=float)
         self.fnorm = max(np.linalg.norm(self.f), 1e-300)
-        self.rtol = tol * self.fnorm  # converged: |r| <= tol |f_ref|
-        self.max_iterations = max_iterations
         self.c = 0.0  # load-factor weight of the constraint
         self.solves = 0  # factorisations of corrector and Newton iterations
         self.message = ""
@@ -75,75 +134,23 @@ class ArcStepper:
     def step(self, base: Point, dl: float) -> Point | None:
         """One arc of length dl from the committed point base: predictor along base's
         forward tangent, Newton corrector on the constraint. None on failure."""
-        p, f, c = self.p, self.f, self.c
-        dlam = base.sign * dl / np.sqrt(self.dot(base.ut, base.ut) + c)
-        du = dlam * base.ut
-        s = p.update(base.state, du)
-        history = []
-        for it in range(self.max_iterations + 1):
-            r = p.residual(s, base.lam + dlam)
-            rn = np.linalg.norm(r)
-            if not np.isfinite(rn):
-                self.message = "non-finite residual"
-                return None
-            if rn <= self.rtol:
-                return Point(s, base.lam + dlam, du, dlam, it)
-            history.append(rn)
-            if it == self.max_iterations or (it >= 4 and rn > history[-4]):
-                self.message = f"no convergence (|r|/|f_ref| = {rn / self.fnorm:.2e})"
-                return None
-            self.solves += 1
-            try:
-                self.lin.factorize(p.tangent(s))
-                X = self.lin.solve(np.column_stack([-r, f]))
-            except np.linalg.LinAlgError as exc:
-                self.message = f"linear solve failed: {exc}"
-                return None
-            dur, dut = X[:, 0], X[:, 1]
-            du1 = du + dur
-            a = self.dot(dut, dut) + c
-            b = 2.0 * (self.dot(dut, du1) + c * dlam)
-            cc = self.dot(du1, du1) + c * dlam**2 - dl**2
-            disc = b * b - 4.0 * a * cc
-            if not disc >= 0:
-                self.message = "complex roots of the arc-length constraint"
-                return None
-            q = -0.5 * (b + np.copysign(np.sqrt(disc), b))
-            roots = (q / a, cc / q) if q != 0 else (0.0, 0.0)
-            # the root whose new increment is closest in direction to the current one
-            cosines = [self.dot(du1 + x * dut, du) + c * (dlam + x) * dlam for x in roots]
-            x = roots[int(np.argmax(cosines))]
-            ddu = dur + x * dut
-            du = du + ddu
-            dlam += x
-            s = p.update(s, ddu)
-        raise AssertionError("unreachable")
+        dlam = base.sign * dl / np.sqrt(self.dot(base.ut, base.ut) + self.c)
+        rule = ArcCorrector(self, base, dlam * base.ut, dlam, dl)
+        out = iterate(self.p, self.p.update(base.state, rule.du), rule, self.newton, self.fnorm)
+        if not out.converged:
+            self.message = out.message
+            return None
+        return Point(out.state, rule.lam, rule.du, rule.dlam, out.iterations)
 
     def newton_at(self, state, lam) -> tuple[Any, int] | None:
         """Newton at the fixed load factor lam from ``state``: (state, solves) or None."""
-        p = self.p
-        history = []
-        for it in range(self.max_iterations + 1):
-            r = p.residual(state, lam)
-            rn = np.linalg.norm(r)
-            if not np.isfinite(rn):
-                self.message = "non-finite residual"
-                return None
-            if rn <= self.rtol:
-                return state, it
-            history.append(rn)
-            if it == self.max_iterations or (it >= 4 and rn > history[-4]):
-                self.message = f"no convergence at load factor {lam:.6g}"
-                return None
-            self.solves += 1
-            try:
-                self.lin.factorize(p.tangent(state))
-                du = self.lin.solve(-r)
-            except np.linalg.LinAlgError as exc:
-                self.message = f"linear solve failed: {exc}"
-                return None
-            state = p.update(state, du)
-        raise AssertionError("unreachable")
+        solver = Refactorising(self.p, self.lin)
+        out = iterate(self.p, state, FixedLoad(lam, solver), self.newton, self.fnorm)
+        self.solves += solver.factorisations
+        if not out.converged:
+            self.message = out.message
+            return None
+        return out.state, out.iterations
 
     def refine_limit(self, base: Point, dl: float, end: Point, max_evaluations: int):
         """The point of zero dlam/ds between base (a = 0) and end (a = 1) by regula falsi

@@ -59,11 +59,7 @@ def solve_arc_length(model: ShellModel, section: Section | None = None,
     else:
         raise ValueError(f"unknown geometry {geometry!r}; valid: linear, nonlinear")
     with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
-        out = arc_length(problem, load_steps=newton.load_steps, max_steps=arc.max_steps,
-                         tol=newton.tol, max_iterations=newton.max_iterations,
-                         desired_iterations=arc.desired_iterations,
-                         max_cutbacks=newton.max_cutbacks, max_arc=arc.max_arc, psi=arc.psi,
-                         track=track, plateau=arc.plateau, stop_at_plateau=arc.stop_at_plateau)
+        out = arc_length(problem, newton, arc, track=track)
     run = dict(converged=out.converged, iterations=out.iterations, message=out.message,
                path=out.path, limit_load_factor=out.limit_load_factor)
     if geometry == "nonlinear":

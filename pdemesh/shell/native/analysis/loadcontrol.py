@@ -3,7 +3,8 @@
 One job: follow the equilibrium path of a problem (``linearproblem.LinearShellProblem``, small
 displacements, or ``nonlinear.NonlinearProblem``, large rotations; any object with their
 interface) from lambda = 0 to 1 in load increments, each solved by full Newton-Raphson with the
-consistent tangent (:func:`newton`, the one Newton iteration of the native solver), and build
+consistent tangent (:func:`newton`: ``iteration.iterate``, the one Newton iteration of every
+native driver, at a fixed load factor), and build
 the ShellResult of :func:`solve_nonlinear`. The increments (:class:`IncrementControl`, shared
 by every load-controlled analysis): initial increment 1 / load_steps, halved on failure (at
 most ``max_cutbacks`` times below the initial size), grown by 1.5 (capped at the initial size)
@@ -33,11 +34,16 @@ import scipy.sparse.linalg as spla
 from pdemesh.errors import ShellConvergenceError
 from pdemesh.shell import path as lpath
 from pdemesh.shell.model import ShellModel, ShellResult
-from pdemesh.shell.native.algebra.linsolve import NotPositiveDefinite, SPDSolver
+from pdemesh.shell.native.algebra.linsolve import SPDSolver
+from pdemesh.shell.native.analysis.iteration import (  # noqa: F401 (NewtonOutcome, the limit: re-exported)
+    MAX_DEFORMATIONAL_ROTATION,
+    FixedLoad,
+    NewtonOutcome,
+    iterate,
+)
 from pdemesh.shell.native.analysis.nonlinear import NonlinearProblem, State
 from pdemesh.shell.options import Newton, Section, gather
 
-MAX_DEFORMATIONAL_ROTATION = 1.0  # rad: beyond, elements are too coarse for the curvature
 GROW_BELOW = 6  # iterations at or below which the next increment may grow
 GROWTH = 1.5
 
@@ -52,18 +58,6 @@ class Increment:
     iterations: int
     residuals: list[float] = field(default_factory=list)
     corrections: list[float] = field(default_factory=list)
-
-
-@dataclass
-class NewtonOutcome:
-    """What :func:`newton` ends with: the last state, its linear solves, whether it converged,
-    a message, and |r| / |lambda f| before each iteration."""
-
-    state: object
-    iterations: int
-    converged: bool
-    message: str
-    residuals: list[float]
 
 
 @dataclass
@@ -110,43 +104,12 @@ class TangentSolver:
 
 
 def newton(problem, state, lam: float, options: Newton, lin, corrections=None) -> NewtonOutcome:
-    """Newton-Raphson at load factor ``lam`` from ``state`` (tol and max_iterations of
-    ``options``); the norms |du| of the corrections are appended to ``corrections`` if given.
-    Gives up on a non-finite residual, a failed solve, ``max_iterations``, or a residual that
-    has not decreased over three iterations."""
+    """Newton-Raphson at the fixed load factor ``lam`` from ``state`` (``iteration.iterate``
+    with the :class:`~iteration.FixedLoad` rule over ``lin``, a :class:`TangentSolver`;
+    tol and max_iterations of ``options``, |r| relative to |lam f|); the norms |du| of the
+    corrections are appended to ``corrections`` if given."""
     ref = max(float(np.linalg.norm(lam * problem.f_ref)), 1e-300)
-    hist: list[float] = []
-    indefinite = False
-    for it in range(options.max_iterations + 1):
-        r = problem.residual(state, lam)
-        rn = float(np.linalg.norm(r))
-        hist.append(rn / ref)
-        if not np.isfinite(rn):
-            return NewtonOutcome(state, it, False, "non-finite residual", hist)
-        if rn <= options.tol * ref:
-            rot = problem.max_deformational_rotation(state)
-            if rot > MAX_DEFORMATIONAL_ROTATION:
-                msg = (f"an element's deformational rotation reached {rot:.2f} rad (limit "
-                       f"{MAX_DEFORMATIONAL_ROTATION:g}): elements too large for the curvature")
-                return NewtonOutcome(state, it, False, msg, hist)
-            return NewtonOutcome(state, it, True, "converged", hist)
-        if it == options.max_iterations or (it >= 4 and rn > hist[-4] * ref):
-            msg = f"no convergence (|r|/|f| = {rn / ref:.2e})"
-            if indefinite:
-                msg += "; the tangent is not positive definite (r . K^-1 r < 0)"
-            return NewtonOutcome(state, it, False, msg, hist)
-        try:
-            du = -lin.solve(state, r)
-        except NotPositiveDefinite:
-            return NewtonOutcome(state, it, False,
-                                 "the tangent stiffness is not positive definite", hist)
-        except (RuntimeError, np.linalg.LinAlgError) as exc:
-            return NewtonOutcome(state, it, False, f"tangent solve failed ({exc})", hist)
-        indefinite |= float(r @ du) > 0  # r . K^-1 r < 0
-        if corrections is not None:
-            corrections.append(float(np.linalg.norm(du)))
-        state = problem.update(state, du)
-    raise AssertionError("unreachable")
+    return iterate(problem, state, FixedLoad(lam, lin, corrections), options, ref)
 
 
 class IncrementControl:

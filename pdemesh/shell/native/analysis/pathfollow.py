@@ -42,13 +42,14 @@ on failure; limit points (the sign of dlam/ds changes) located by regula falsi o
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from typing import TYPE_CHECKING, Any, Protocol, runtime_checkable
 
 import numpy as np
 
 from pdemesh.shell.native.algebra.linsolve import SymmetricSolver
 from pdemesh.shell.native.analysis.arcstep import LAND_EPS, ArcStepper, Point, commit_point, land
+from pdemesh.shell.options import ArcLength, Newton, gather
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -129,62 +130,21 @@ def _track_columns(track) -> list[tuple[int, int]]:
     return out
 
 
-def arc_length(
-    problem: PathProblem,
-    *,
-    state: Any = None,
-    load_steps: int = 10,
-    max_steps: int = 200,
-    tol: float = 1e-6,
-    max_iterations: int = 25,
-    desired_iterations: int = 5,
-    max_cutbacks: int = 10,
-    max_arc: float = 10.0,
-    psi: float = 0.0,
-    weights: np.ndarray | None = None,
-    track=(),
-    refine_limits: bool = True,
-    plateau: float = 1e-3,
-    stop_at_plateau: bool = False,
-    solver: str | None = None,
-) -> PathResult:
-    """Follow the equilibrium path of ``problem`` from lam = 0 to lam = 1 by arc length.
+def _options(newton: Newton | None, arc: ArcLength | None, keywords: dict):
+    """(Newton, ArcLength) of the call, the old keywords folded in; the first arc's default
+    is a tenth of the load (load_steps = 10), not load control's single increment."""
+    known = {f.name for cls in (Newton, ArcLength) for f in fields(cls)}
+    unknown = [k for k in keywords if k not in known]
+    if unknown:
+        raise TypeError(f"arc_length: unknown options {', '.join(unknown)}")
+    if newton is None:
+        keywords.setdefault("load_steps", 10)
+    _, newton, arc = gather(keywords, newton=newton, arc_length=arc)
+    return newton, arc
 
-    load_steps     the first arc is that of a load increment 1/load_steps along the initial
-                   tangent (arc dl0 = |K0^-1 f_ref|_c / load_steps)
-    max_steps      budget of converged increments; the path ends there if lam = 1 is not
-                   reached (``converged=False``)
-    tol            equilibrium: |r| <= tol |f_ref| (free dofs)
-    max_iterations corrector solves per increment (a failed increment halves the arc)
-    desired_iterations  the arc is scaled by sqrt(desired / iterations) after each increment
-                   (at most doubled), within [dl0 / 2^max_cutbacks, max_arc dl0]
-    psi            load-factor weight of the constraint |du|^2 + psi^2 |u0|^2 dlam^2 = dl^2,
-                   u0 = K0^-1 f_ref: 0 the cylindrical method (default), 1 spherical
-    weights        optional positive (n,) weights of the displacement norm (scaling rotations
-                   against translations); the default is the plain Euclidean norm
-    track          (node, dof) pairs of ``problem.displacement`` reported in the path
-    refine_limits  locate every extremum of the load factor (a sign change of dlam/ds) by
-                   regula falsi on the arc, and add it to the path as an increment
-    plateau        a path still rising whose stiffness (dlam/ds over its initial value, the
-                   path's ``stiffness`` column) has fallen to this is on a collapse plateau:
-                   if it ends there below lam = 1 without a maximum, ``limit_load_factor`` is
-                   its largest load factor (perfectly plastic collapse under small
-                   displacements is approached from below, never passed)
-    stop_at_plateau  end the path on reaching such a plateau (off by default: a geometrically
-                   nonlinear path may stiffen again)
-    solver         linear solver of ``linsolve.SymmetricSolver`` ("auto", "pardiso",
-                   "superlu")
-    Returns a :class:`PathResult`. Raises SingularStiffnessError if the tangent at the start
-    state is singular, ValueError on bad arguments.
-    """
-    from pdemesh.errors import SingularStiffnessError
 
-    if load_steps < 1 or max_steps < 1 or max_iterations < 1 or desired_iterations < 1:
-        raise ValueError("arc_length: load_steps, max_steps, max_iterations and "
-                         "desired_iterations must be >= 1")
-    if not (max_arc >= 1.0) or not (psi >= 0.0) or max_cutbacks < 0:
-        raise ValueError("arc_length: need max_arc >= 1, psi >= 0, max_cutbacks >= 0")
-    p = problem
+def _checked(p, state, weights, track):
+    """The start state and the tracked dofs, after the arguments' checks (ValueError)."""
     if not np.any(np.asarray(p.f_ref) != 0):
         raise ValueError("arc_length: the reference load f_ref is zero")
     if state is None:
@@ -198,108 +158,177 @@ def arc_length(
         if not (0 <= node < disp0.shape[0] and 0 <= dof < disp0.shape[1]):
             raise ValueError(f"arc_length: tracked dof ({node}, {dof}) outside the "
                              f"displacement array {disp0.shape}")
-    rows: list[dict] = []
-    bifurcations: list[int] = []
-    cutbacks = 0
+    return state, tracked
 
-    def add_row(pt: Point, dl: float, limit: bool):
-        u = np.asarray(p.displacement(pt.state))
-        row = {
-            "load_factor": float(pt.lam),
-            "max_displacement": float(np.max(np.linalg.norm(u[:, :3], axis=1), initial=0.0)),
-        }
-        for node, dof in tracked:
-            row[f"u[{node},{dof}]"] = float(u[node, dof])
-        stiff = np.nan if pt.ut is None else fo.slope(pt) / slope0
-        row.update(iterations=int(pt.its), arc_length=float(dl), stiffness=float(stiff),
-                   negative_pivots=pt.negative, limit_point=bool(limit))
-        rows.append(row)
 
+def arc_length(problem: PathProblem, newton: Newton | None = None,
+               arc: ArcLength | None = None, *, state: Any = None,
+               weights: np.ndarray | None = None, track=(), solver: str | None = None,
+               **keywords) -> PathResult:
+    """Follow the equilibrium path of ``problem`` from lam = 0 to lam = 1 by arc length.
+
+    newton  ``options.Newton``: ``load_steps`` sets the first arc, that of a load increment
+            1/load_steps along the initial tangent (arc dl0 = |K0^-1 f_ref|_c / load_steps;
+            default 10 here); ``tol``: equilibrium |r| <= tol |f_ref| (free dofs);
+            ``max_iterations`` corrector solves per increment (a failed increment halves the
+            arc); ``max_cutbacks``: the arc stays within [dl0 / 2^max_cutbacks, max_arc dl0]
+    arc     ``options.ArcLength``: ``max_steps`` budget of converged increments (the path
+            ends there if lam = 1 is not reached, ``converged=False``);
+            ``desired_iterations``: the arc is scaled by sqrt(desired / iterations) after each
+            increment (at most doubled); ``psi``: load-factor weight of the constraint
+            |du|^2 + psi^2 |u0|^2 dlam^2 = dl^2, u0 = K0^-1 f_ref (0 the cylindrical method,
+            1 spherical); ``refine_limits``: locate every extremum of the load factor (a sign
+            change of dlam/ds) by regula falsi on the arc and add it to the path;
+            ``plateau``: a path still rising whose stiffness (dlam/ds over its initial value,
+            the path's ``stiffness`` column) has fallen to this is on a collapse plateau: if it
+            ends there below lam = 1 without a maximum, ``limit_load_factor`` is its largest
+            load factor (perfectly plastic collapse under small displacements is approached
+            from below, never passed); ``stop_at_plateau``: end the path on reaching such a
+            plateau (off by default: a geometrically nonlinear path may stiffen again)
+    keywords  the fields of either object, as the old keywords (``load_steps=20``, ...)
+    state   the start state (default ``problem.initial_state()``)
+    weights optional positive (n,) weights of the displacement norm (scaling rotations
+            against translations); the default is the plain Euclidean norm
+    track   (node, dof) pairs of ``problem.displacement`` reported in the path
+    solver  linear solver of ``linsolve.SymmetricSolver`` ("auto", "pardiso", "superlu")
+    Returns a :class:`PathResult`. Raises SingularStiffnessError if the tangent at the start
+    state is singular, ValueError on bad arguments.
+    """
+    newton, arc = _options(newton, arc, keywords)
+    state, tracked = _checked(problem, state, weights, track)
     with SymmetricSolver(solver) as lin:
-        fo = ArcStepper(p, lin, tol, max_iterations, weights)
+        follower = _Follower(problem, ArcStepper(problem, lin, newton, weights), arc, tracked)
+        follower.start(state, newton)
+        follower.run()
+    return follower.result()
+
+
+class _Follower:
+    """One arc-length run: the path table, its limit points and bifurcations, the arcs."""
+
+    def __init__(self, problem, stepper: ArcStepper, arc: ArcLength, tracked):
+        self.p, self.fo, self.arc, self.tracked = problem, stepper, arc, tracked
+        self.rows: list[dict] = []
+        self.bifurcations: list[int] = []
+        self.cutbacks = 0
+        self.limit_lam, self.converged, self.message = None, False, ""
+
+    def start(self, state, newton: Newton) -> None:
+        """Equilibrium at lam = 0, the first tangent, the constraint weight and the arcs."""
+        from pdemesh.errors import SingularStiffnessError
+
+        fo = self.fo
         start = fo.newton_at(state, 0.0)  # the start must be an equilibrium at lam = 0
         if start is None:
             raise SingularStiffnessError(f"arc_length: no equilibrium at load factor 0 "
                                          f"({fo.message})")
-        base = Point(start[0], 0.0, np.zeros_like(fo.f), 0.0, start[1])
-        if not fo.tangent_data(base, first=True):
+        self.base = Point(start[0], 0.0, np.zeros_like(fo.f), 0.0, start[1])
+        if not fo.tangent_data(self.base, first=True):
             raise SingularStiffnessError(f"arc_length: {fo.message} (start state): are the "
                                          f"supports sufficient?")
-        fo.c = psi**2 * fo.dot(base.ut, base.ut)
-        slope0 = fo.slope(base)
-        dl0 = np.sqrt(fo.dot(base.ut, base.ut) + fo.c) / load_steps
-        dl, dl_min, dl_max = dl0, dl0 * 0.5**max_cutbacks, max_arc * dl0
-        add_row(base, 0.0, False)
-        limit_lam, converged, message, just_refined = None, False, "", False
-        while len(rows) - 1 < max_steps:
-            pt = fo.step(base, dl)
-            if pt is not None and pt.lam >= 1.0 - LAND_EPS:
-                landed = land(fo, base, pt)
-                if landed is None:  # shorten the arc towards lam = 1 and try again
-                    cutbacks += 1
-                    dl *= min(0.5, (1.0 - base.lam) / (pt.lam - base.lam))
-                    if dl < dl_min:
-                        message = f"could not land on load factor 1: {fo.message}"
-                        break
-                    continue
-                fo.tangent_data(landed)  # negative pivots of the final state (None if singular)
-                commit_point(p, landed)
-                add_row(landed, dl, False)
-                base, converged = landed, True
-                break
-            if pt is None or not fo.tangent_data(pt):
-                cutbacks += 1
-                if dl * 0.5 < dl_min:
-                    message = (f"arc-length cut-back limit at load factor {base.lam:.6g}: "
-                               f"{fo.message}")
-                    break
-                dl *= 0.5
-                continue
-            limit = pt.sign != base.sign and not just_refined
-            if limit:  # dlam/ds changed sign: an extremum of the load factor in this arc
-                is_max = base.sign > 0
-                if refine_limits:
-                    pt = fo.refine_limit(base, dl, pt, 30)
-                if is_max and limit_lam is None:
-                    limit_lam = float(pt.lam if refine_limits else max(pt.lam, base.lam))
-            elif (not just_refined and pt.negative is not None and base.negative is not None
-                  and pt.negative != base.negative):
-                bifurcations.append(len(rows))
-            just_refined = limit and refine_limits
-            commit_point(p, pt)
-            add_row(pt, dl, limit)
-            base = pt
-            on_plateau = limit_lam is None and 0 <= rows[-1]["stiffness"] <= plateau
-            if stop_at_plateau and on_plateau:
-                message = f"stopped at load factor {base.lam:.6g}"
-                break
-            grow = min(2.0, np.sqrt(desired_iterations / max(pt.its, 1)))
-            dl = min(dl_max, max(dl_min, dl * grow))
-        else:
-            message = (f"step budget exhausted ({max_steps} increments) at load factor "
-                       f"{base.lam:.6g}")
-    if (not converged and limit_lam is None and len(rows) > 1
-            and 0 <= rows[-1]["stiffness"] <= plateau):
-        limit_lam = max(r["load_factor"] for r in rows)
-        message += f" (collapse plateau: stiffness {rows[-1]['stiffness']:.1e} of the initial)"
-    if converged:
-        message = "converged"
-    import pandas as pd  # lazily: importing the shell package stays light
+        fo.c = self.arc.psi**2 * fo.dot(self.base.ut, self.base.ut)
+        self.slope0 = fo.slope(self.base)
+        dl0 = np.sqrt(fo.dot(self.base.ut, self.base.ut) + fo.c) / newton.load_steps
+        self.dl, self.dl_min = dl0, dl0 * 0.5**newton.max_cutbacks
+        self.dl_max = self.arc.max_arc * dl0
+        self.add_row(self.base, 0.0, False)
 
-    if bifurcations:
-        message += f"; negative pivots changed without a limit point at rows {bifurcations}"
-    path = pd.DataFrame(rows)
-    path["negative_pivots"] = path["negative_pivots"].astype("Int64")
-    path.index.name = "increment"
-    return PathResult(
-        state=base.state,
-        load_factor=float(base.lam),
-        converged=converged,
-        message=message,
-        path=path,
-        limit_load_factor=limit_lam,
-        iterations=fo.solves,
-        steps=len(rows) - 1,
-        cutbacks=cutbacks,
-        bifurcations=bifurcations,
-    )
+    def add_row(self, pt: Point, dl: float, limit: bool) -> None:
+        u = np.asarray(self.p.displacement(pt.state))
+        row = {
+            "load_factor": float(pt.lam),
+            "max_displacement": float(np.max(np.linalg.norm(u[:, :3], axis=1), initial=0.0)),
+        }
+        for node, dof in self.tracked:
+            row[f"u[{node},{dof}]"] = float(u[node, dof])
+        stiff = np.nan if pt.ut is None else self.fo.slope(pt) / self.slope0
+        row.update(iterations=int(pt.its), arc_length=float(dl), stiffness=float(stiff),
+                   negative_pivots=pt.negative, limit_point=bool(limit))
+        self.rows.append(row)
+
+    def run(self) -> None:
+        """Arcs until lam = 1, the step budget, the cut-back limit or a plateau stop."""
+        just_refined = False
+        while len(self.rows) - 1 < self.arc.max_steps:
+            pt = self.fo.step(self.base, self.dl)
+            if pt is not None and pt.lam >= 1.0 - LAND_EPS:
+                if self.finish(pt):
+                    return
+                continue
+            if pt is None or not self.fo.tangent_data(pt):
+                self.cutbacks += 1
+                if self.dl * 0.5 < self.dl_min:
+                    self.message = (f"arc-length cut-back limit at load factor "
+                                    f"{self.base.lam:.6g}: {self.fo.message}")
+                    return
+                self.dl *= 0.5
+                continue
+            pt, just_refined = self.advance(pt, just_refined)
+            if self.arc.stop_at_plateau and self.limit_lam is None and self.on_plateau():
+                self.message = f"stopped at load factor {self.base.lam:.6g}"
+                return
+            grow = min(2.0, np.sqrt(self.arc.desired_iterations / max(pt.its, 1)))
+            self.dl = min(self.dl_max, max(self.dl_min, self.dl * grow))
+        self.message = (f"step budget exhausted ({self.arc.max_steps} increments) at load "
+                        f"factor {self.base.lam:.6g}")
+
+    def finish(self, pt: Point) -> bool:
+        """Land on lam = 1 from an arc that passed it; False: the arc was shortened (or the
+        run ends, with ``message``, when it cannot be)."""
+        landed = land(self.fo, self.base, pt)
+        if landed is None:  # shorten the arc towards lam = 1 and try again
+            self.cutbacks += 1
+            self.dl *= min(0.5, (1.0 - self.base.lam) / (pt.lam - self.base.lam))
+            if self.dl < self.dl_min:
+                self.message = f"could not land on load factor 1: {self.fo.message}"
+                return True
+            return False
+        self.fo.tangent_data(landed)  # negative pivots of the final state (None if singular)
+        commit_point(self.p, landed)
+        self.add_row(landed, self.dl, False)
+        self.base, self.converged = landed, True
+        return True
+
+    def advance(self, pt: Point, just_refined: bool) -> tuple[Point, bool]:
+        """Commit the converged pt (a located limit point in its place when dlam/ds changed
+        sign); returns the committed point and whether it is such a refined limit."""
+        limit = pt.sign != self.base.sign and not just_refined
+        if limit:  # dlam/ds changed sign: an extremum of the load factor in this arc
+            is_max = self.base.sign > 0
+            if self.arc.refine_limits:
+                pt = self.fo.refine_limit(self.base, self.dl, pt, 30)
+            if is_max and self.limit_lam is None:
+                self.limit_lam = float(pt.lam if self.arc.refine_limits
+                                       else max(pt.lam, self.base.lam))
+        elif (not just_refined and pt.negative is not None and self.base.negative is not None
+              and pt.negative != self.base.negative):
+            self.bifurcations.append(len(self.rows))
+        commit_point(self.p, pt)
+        self.add_row(pt, self.dl, limit)
+        self.base = pt
+        return pt, limit and self.arc.refine_limits
+
+    def on_plateau(self) -> bool:
+        return len(self.rows) > 1 and 0 <= self.rows[-1]["stiffness"] <= self.arc.plateau
+
+    def result(self) -> PathResult:
+        import pandas as pd  # lazily: importing the shell package stays light
+
+        message = self.message
+        if not self.converged and self.limit_lam is None and self.on_plateau():
+            self.limit_lam = max(r["load_factor"] for r in self.rows)
+            message += (f" (collapse plateau: stiffness {self.rows[-1]['stiffness']:.1e} of "
+                        f"the initial)")
+        if self.converged:
+            message = "converged"
+        if self.bifurcations:
+            message += (f"; negative pivots changed without a limit point at rows "
+                        f"{self.bifurcations}")
+        path = pd.DataFrame(self.rows)
+        path["negative_pivots"] = path["negative_pivots"].astype("Int64")
+        path.index.name = "increment"
+        return PathResult(state=self.base.state, load_factor=float(self.base.lam),
+                          converged=self.converged, message=message, path=path,
+                          limit_load_factor=self.limit_lam, iterations=self.fo.solves,
+                          steps=len(self.rows) - 1, cutbacks=self.cutbacks,
+                          bifurcations=self.bifurcations)
