@@ -1,13 +1,15 @@
-"""A folder shared by the worker processes of one local pool, for results that several of
-them would otherwise each compute: the buckling modes of a finite-difference base point, and
-the claim of the worker computing them, which the others wait for
-(:mod:`pdemesh.container.probes`).
+"""What the worker processes of one local pool need to know of each other: whether a process
+still runs (the same process, not a later one given its id), and the variable naming the
+pool's owner.
 
-The pool (``pdemesh.study.executors.PoolExecutor``) makes the folder, sets it in every worker
-as it starts, and removes it when it closes. In any other process :func:`folder` is None and
-nothing is shared. What is shared is written once, atomically (a temporary name, then
-``os.replace``), and read back bit for bit, so a value never depends on which process
-computed it.
+The pool (``pdemesh.study.executors.PoolExecutor``) also makes a folder its workers share,
+for results that several of them would otherwise each compute (the buckling modes of a
+finite-difference base point, and the claim of the worker computing them, which the others
+wait for: :mod:`pdemesh.container.probes`). It hands the folder to the model each worker
+builds (``Model.share``), which passes it to what owns the reuse
+(``probes.ProbeBases.folder``); nothing reads it from a process global. What is shared is
+written once, atomically (a temporary name, then ``os.replace``), and read back bit for
+bit, so a value never depends on which process computed it.
 """
 
 from __future__ import annotations
@@ -15,21 +17,9 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
-_FOLDER: Path | None = None
 # pid of the process whose pool's fork server this is (set by the pool, read by the fork
 # server in pdemesh.study.workerenv so that it dies with that process)
 OWNER_VARIABLE = "PDEMESH_POOL_OWNER"
-
-
-def folder() -> Path | None:
-    """This process's shared folder, or None."""
-    return _FOLDER
-
-
-def set_folder(path) -> None:
-    """Set (or, with None, clear) this process's shared folder."""
-    global _FOLDER
-    _FOLDER = None if path is None else Path(path)
 
 
 def started(pid: int) -> int | None:

@@ -114,11 +114,10 @@ def test_probe_group_gives_the_values_of_one_probe_at_a_time(model, monkeypatch)
 
 
 def test_probe_in_another_process_reads_the_shared_base_modes(model, tmp_path, monkeypatch):
-    """In a pool the process that evaluated a base point shares its modes
-    (:mod:`pdemesh.shared`); another process's probe reads them instead of recomputing them
-    (the expensive part, a whole buckling analysis), and gets the same bits as one that
-    recomputes."""
-    from pdemesh import shared
+    """In a pool the process that evaluated a base point shares its modes (in the folder the
+    pool hands the model: ``Model.share``); another process's probe reads them instead of
+    recomputing them (the expensive part, a whole buckling analysis), and gets the same bits
+    as one that recomputes."""
     from pdemesh.container import probes
 
     x = model.x0 + 0.002
@@ -127,7 +126,7 @@ def test_probe_in_another_process_reads_the_shared_base_modes(model, tmp_path, m
     model.probe_bases.modes_by_design.clear()
     expected = model.evaluate(probe, base=x)[3]  # recomputes the base modes: no folder
     assert not list(tmp_path.iterdir())
-    monkeypatch.setattr(shared, "_FOLDER", tmp_path)
+    monkeypatch.setattr(model.probe_bases, "folder", tmp_path)  # what model.share sets
     model.evaluate(x, base=x)  # "worker A" evaluates the base point and shares its modes
     (path,) = tmp_path.iterdir()
     assert path.suffix == ".npy"
@@ -136,6 +135,8 @@ def test_probe_in_another_process_reads_the_shared_base_modes(model, tmp_path, m
     raw["mesh"].update({"n_triangles": 1000})
     raw["model"].update({"thickness": 2e-4, "rim_zone": 0.0, "buckling_min": 3.0})
     other = ContainerModel(parse(raw, "other.toml"))
+    other.share(tmp_path)
+    assert other.probe_bases.folder == tmp_path
     assert other.probe_bases.tag != model.probe_bases.tag
     assert other.probe_bases._shared_modes(x.tobytes()) is None
     # "worker B": nothing of x in its own caches, and no buckling analysis allowed
@@ -152,6 +153,7 @@ def test_probe_in_another_process_reads_the_shared_base_modes(model, tmp_path, m
     assert got["stress"] == expected["stress"]
     # a process keeps at most MODE_CACHE shared files, dropping its oldest
     pb = probes.ProbeBases(None, 4, "opt")
+    pb.folder = tmp_path
     for i in range(probes.MODE_CACHE + 2):
         pb.remember(np.array([float(i)]), np.zeros((1, 2, 6)))
     assert len(list(tmp_path.glob("modes-*.npy"))) == 1 + probes.MODE_CACHE
@@ -176,7 +178,7 @@ def test_probe_waits_for_base_modes_another_process_claims(model, tmp_path, monk
     x = model.x0 + 0.003
     probe = x.copy()
     probe[3] += 1e-8
-    monkeypatch.setattr(shared, "_FOLDER", tmp_path)
+    monkeypatch.setattr(model.probe_bases, "folder", tmp_path)  # what model.share sets
     expected = model.evaluate(probe, base=x)[3]  # computes and shares x's modes
     (path,) = tmp_path.glob("modes-*.npy")
     assert not list(tmp_path.glob("*.pending"))
@@ -204,7 +206,7 @@ def test_probe_waits_for_base_modes_another_process_claims(model, tmp_path, monk
     assert got["buckling_factor"] == expected["buckling_factor"]
     assert got["stress"] == expected["stress"]
     monkeypatch.undo()
-    monkeypatch.setattr(shared, "_FOLDER", tmp_path)
+    monkeypatch.setattr(model.probe_bases, "folder", tmp_path)  # what model.share sets
     # a claim whose process is gone: computed at once, the same bits
     forget()
     path.unlink()

@@ -139,20 +139,34 @@ def test_optimisation_fd_batches_through_pool_and_dask(tmp_path):
     assert results[0]["success"]
 
 
-def _worker_shared_folder(_):
-    from pdemesh import shared
+class _Recorder:
+    """A model that records the folder its pool hands it (``Model.share``)."""
 
-    return str(shared.folder())
+    folder = "not handed"
+
+    def share(self, folder):
+        _Recorder.folder = str(folder)
+
+
+class _Warm:
+    """A picklable stand-in for ``models.ModelRef``: the worker's model is a _Recorder."""
+
+    def model(self):
+        return _Recorder()
+
+
+def _worker_shared_folder(_):
+    return _Recorder.folder
 
 
 def test_pool_workers_share_a_folder_removed_at_close():
-    """Every worker of a local pool knows the pool's shared folder (pdemesh.shared); the
-    parent process does not, and the folder goes when the pool closes."""
+    """Every worker of a local pool hands the pool's shared folder to the model it builds
+    (passed down, not read from a process global); the parent's model gets none, and the
+    folder goes when the pool closes."""
     import subprocess
     import sys
     from pathlib import Path
 
-    from pdemesh import shared
     from pdemesh.study.executors import SHARED_PREFIX, PoolExecutor, _shared_folder
 
     # a folder left by a pool whose process was killed (a pid that no longer runs) goes too
@@ -162,10 +176,10 @@ def test_pool_workers_share_a_folder_removed_at_close():
     stale = probe.parent / f"{SHARED_PREFIX}{dead}-left"
     stale.mkdir()
     probe.rmdir()
-    with PoolExecutor(2) as ex:
+    with PoolExecutor(2, warm=_Warm()) as ex:
         folder = Path(ex.shared)
         assert folder.is_dir() and folder.parent == stale.parent
         assert not stale.exists()
         assert set(ex.map(_worker_shared_folder, range(4))) == {str(folder)}
-        assert shared.folder() is None
+        assert _Recorder.folder == "not handed"  # this process's model: nothing shared
     assert not folder.exists()

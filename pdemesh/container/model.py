@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
@@ -116,6 +117,10 @@ class ContainerModel(Model):
             self._design_shell_model, self.spec.buckling_modes, self.spec.membrane,
             model_tag(cfg, self.mesh_spec, self.base_mesh.uv, self.base_mesh.triangles))
         self.reference = self.mass_ref = self._mass(m0, d, edges)
+
+    def share(self, folder) -> None:
+        """The pool's shared folder (or None) for the FD probes' base modes and claims."""
+        self.probe_bases.folder = None if folder is None else Path(folder)
 
     @classmethod
     def from_config(cls, cfg: ContainerConfig, **kwargs) -> ContainerModel:

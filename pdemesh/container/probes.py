@@ -3,7 +3,8 @@ buckling modes (Rayleigh-Ritz factors) and its factorised stiffness (the probes'
 solves by iterative refinement). See docs/theory.md, "The container problem".
 
 A probe evaluated in a process that did not evaluate its base point reads the base point's
-modes from the pool's shared folder (:mod:`pdemesh.shared`), where the evaluating process
+modes from the pool's shared folder (``ProbeBases.folder``, handed down by the pool through
+``Model.share``; :mod:`pdemesh.shared`), where the evaluating process
 wrote them, or else recomputes them the way the base point's own evaluation computes them;
 its factorised stiffness it always factorises afresh (the same matrix on the same ordering).
 So a probe's value does not depend on which process evaluated what (the same bits).
@@ -25,6 +26,7 @@ from __future__ import annotations
 import hashlib
 import os
 import time
+from pathlib import Path
 
 import numpy as np
 
@@ -36,10 +38,9 @@ WAIT_POLL = 0.005  # s between looks at the shared folder while another process 
 WAIT_MAX = 600.0  # s at most a probe waits for a claimed base point's modes (then computes)
 
 
-def _shared_path(tag: str, key: bytes):
-    """The shared folder's file for the modes of the design with bytes ``key`` of the model
-    named by ``tag``, or None."""
-    folder = shared.folder()
+def _shared_path(folder: Path | None, tag: str, key: bytes):
+    """The file in the shared ``folder`` for the modes of the design with bytes ``key`` of the
+    model named by ``tag``, or None without a folder."""
     if folder is None:
         return None
     return folder / f"modes-{hashlib.sha256(tag.encode() + key).hexdigest()[:32]}.npy"
@@ -62,7 +63,9 @@ class ProbeBases:
 
     ``shell_model(x)`` builds the shell model of design x (the container model's own path);
     ``n_modes`` and ``membrane`` are the study's buckling settings; ``tag`` names the model
-    in the pool's shared folder (:func:`model_tag` of its configuration and mesh).
+    in the pool's shared folder (:func:`model_tag` of its configuration and mesh);
+    ``folder`` is that folder (a ``Path``), set by the pool through ``Model.share``, or None
+    (nothing shared: a serial run, a Dask worker).
     """
 
     def __init__(self, shell_model, n_modes: int, membrane: str, tag: str = ""):
@@ -71,6 +74,7 @@ class ProbeBases:
         self.modes_by_design: dict = {}  # design bytes -> (k, n, 6) modes
         self._stiffness = None  # (design bytes, BaseStiffness)
         self._written: list = []  # shared files this process wrote, oldest first
+        self.folder: Path | None = None
 
     def remember(self, x: np.ndarray, modes: np.ndarray, stiffness=None) -> None:
         """Keep base point x's modes (and share them, in a pool) and, if given, its
@@ -92,7 +96,7 @@ class ProbeBases:
         """Write the modes to the shared folder (atomically) and drop this process's oldest
         shared files beyond MODE_CACHE. Sharing is an optimisation: a failed write is
         ignored (the other processes then recompute)."""
-        path = _shared_path(self.tag, key)
+        path = _shared_path(self.folder, self.tag, key)
         if path is None or path.exists():
             return
         tmp = path.with_name(f"{path.stem}.{os.getpid()}.tmp")
@@ -112,7 +116,7 @@ class ProbeBases:
         ``.pending`` file holding this process's id and start time (so that a later process
         given the same id is no claimant), or None outside a pool. Give it back with
         :meth:`release` (also when the evaluation fails)."""
-        path = _shared_path(self.tag, x.tobytes())
+        path = _shared_path(self.folder, self.tag, x.tobytes())
         if path is None:
             return None
         pending = path.with_suffix(".pending")
@@ -135,7 +139,7 @@ class ProbeBases:
     def _claimant(self, key: bytes) -> int | None:
         """The id of another live process that claims the design with bytes ``key``, or
         None."""
-        path = _shared_path(self.tag, key)
+        path = _shared_path(self.folder, self.tag, key)
         if path is None:
             return None
         try:
@@ -158,7 +162,7 @@ class ProbeBases:
             time.sleep(WAIT_POLL)
 
     def _shared_modes(self, key: bytes) -> np.ndarray | None:
-        path = _shared_path(self.tag, key)
+        path = _shared_path(self.folder, self.tag, key)
         if path is None:
             return None
         try:

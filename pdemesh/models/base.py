@@ -14,6 +14,9 @@ A model is built from its validated configuration and has
 - ``evaluate(x, base=None) -> (f, eq, ineq, info)``: the black box the optimisers see; a
   ``DesignError`` (and nothing else) becomes ``solvers.EvaluationFailed``;
 - ``analyse(x)``: the full analysis of one design for renders and VTU files, or None;
+- ``share(folder)``: the folder a local pool's workers share (None: nothing shared), handed
+  to the model each worker builds; a model whose FD probes reuse work across processes
+  passes it to what owns that reuse (the container: ``probes.ProbeBases``);
 - ``problem()``: the ``solvers.Problem`` over the free variables, scaled (see
   :mod:`pdemesh.variables`).
 """
@@ -123,6 +126,10 @@ class Model:
     def analyse(self, x=None):
         """The full analysis of design x for renders (None: this model has none)."""
         return None
+
+    def share(self, folder) -> None:
+        """Use ``folder`` (a path, or None) for what this process shares with the other
+        workers of its pool; the default model shares nothing."""
 
     def problem(self, evaluate=None):
         """The model as a solvers.Problem over its free variables.

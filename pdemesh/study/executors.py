@@ -37,18 +37,17 @@ PRELOAD = ["pdemesh.study.workerenv", "numpy", "scipy.sparse", "scipy.sparse.lin
 def _init_worker(warm, shared=None, owner=None) -> None:
     """Workers leave Ctrl-C to the parent (which shuts the pool down cleanly), die with the
     pool's process however it dies (``owner``: its pid and start time;
-    :func:`~pdemesh.study.workerenv.die_with`), run numerical libraries single-threaded, know
-    the pool's shared folder and build the study's model once."""
+    :func:`~pdemesh.study.workerenv.die_with`), run numerical libraries single-threaded, and
+    build the study's model once (``warm``, a ``models.ModelRef``), handing it the pool's
+    shared folder (``Model.share``)."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
-    from pdemesh import shared as shared_folder
     from pdemesh.study.workerenv import die_with, single_threaded
 
     if owner is not None:
         die_with(*owner)
     single_threaded()
-    shared_folder.set_folder(shared)
     if warm is not None:
-        warm.model()
+        warm.model().share(shared)
 
 
 class SerialExecutor:
@@ -109,7 +108,8 @@ def _shared_folder() -> str:
 
 class PoolExecutor(SerialExecutor):
     """A persistent local process pool; ``warm`` is built in every worker as it starts.
-    The workers share a folder (:mod:`pdemesh.shared`), removed when the pool closes."""
+    The workers share a folder (:mod:`pdemesh.shared`), handed to the model they build and
+    removed when the pool closes."""
 
     def __init__(self, workers: int, warm=None):
         self.workers = workers
