@@ -119,6 +119,11 @@ def _steep(case, k):
                            names=pb.names)
 
 
+# NLopt with every constraint penalised (AUGLAG, L-BFGS); its default on problems with
+# inequalities is AUGLAG_EQ, which hands them to SLSQP (solvers/backends/nlopt_auglag.py)
+_PENALISED = {"nlopt-auglag": {"local": "LD_LBFGS"}}
+
+
 @pytest.mark.parametrize("backend", ["scipy-bfgs-al", "nlopt-auglag"])
 def test_augmented_lagrangian_is_blind_to_constraint_scale(backend):
     """Gradient-based constraint scaling.
@@ -133,12 +138,16 @@ def test_augmented_lagrangian_is_blind_to_constraint_scale(backend):
     """
     case = hs_problem("HS035")
     # without the final feasibility projection, which shortens the plain run more than the
-    # steep one (NLopt: 132 against 144 evaluations) and is not what this test measures
-    plain = solvers.minimize(case.problem, backend, projection=False)
-    steep = solvers.minimize(_steep(case, 1e3), backend, projection=False)
+    # steep one (NLopt: 132 against 144 evaluations) and is not what this test measures;
+    # NLopt's AUGLAG with L-BFGS penalises the inequality (its default, AUGLAG_EQ, hands it
+    # to SLSQP, which does not see the constraint's scale: 28 evaluations either way)
+    opts = _PENALISED.get(backend, {})
+    plain = solvers.minimize(case.problem, backend, projection=False, **opts)
+    steep = solvers.minimize(_steep(case, 1e3), backend, projection=False, **opts)
     assert steep.success and case.f_error(steep.fun) <= 1e-6, steep
     assert steep.n_evaluations <= 2.0 * plain.n_evaluations
-    off = solvers.minimize(_steep(case, 1e3), backend, scaling="none", projection=False)
+    off = solvers.minimize(_steep(case, 1e3), backend, scaling="none", projection=False,
+                           **opts)
     assert off.n_evaluations > 3.0 * plain.n_evaluations or not off.success
 
 
@@ -154,8 +163,9 @@ def test_backend_stops_at_the_kits_convergence_test(name, backend):
     (on HS035 188 either way: its first point that passes ends its last subproblem).
     ``stop_at_test`` (the default) stops there, ``False`` lets the backend finish."""
     case = hs_problem(name)
-    early = solvers.minimize(case.problem, backend)
-    late = solvers.minimize(case.problem, backend, stop_at_test=False)
+    opts = _PENALISED.get(backend, {})
+    early = solvers.minimize(case.problem, backend, **opts)
+    late = solvers.minimize(case.problem, backend, stop_at_test=False, **opts)
     assert early.success and "stopped at the kit's convergence test" in early.message, early
     assert late.success and "stopped at the kit's" not in late.message, late
     assert early.n_evaluations < late.n_evaluations
@@ -171,8 +181,9 @@ def test_feasibility_projection_ends_the_augmented_lagrangian_sooner(backend):
     NLopt 266 against 450 evaluations, scipy-bfgs-al 230 against 270; both within the suite's
     objective tolerance (1e-6 relative)."""
     case = hs_problem("HS071")
-    fast = solvers.minimize(case.problem, backend)
-    slow = solvers.minimize(case.problem, backend, projection=False)
+    opts = _PENALISED.get(backend, {})
+    fast = solvers.minimize(case.problem, backend, **opts)
+    slow = solvers.minimize(case.problem, backend, projection=False, **opts)
     assert fast.success and "after a feasibility projection" in fast.message, fast
     assert fast.info["n_projections"] >= 1 and slow.info["n_projections"] == 0
     assert "projection" not in slow.message, slow

@@ -86,6 +86,8 @@ class _OnBoxSide(Exception):
 
 
 _LOCALS = {"LD_LBFGS": nlopt.LD_LBFGS, "LD_SLSQP": nlopt.LD_SLSQP, "LN_BOBYQA": nlopt.LN_BOBYQA}
+# the subsidiary optimiser's (xtol_rel, ftol_rel) by default (module docstring)
+LOCAL_TOLS = {"LD_LBFGS": (1e-8, 1e-10), "LD_SLSQP": (1e-5, 1e-6), "LN_BOBYQA": (1e-8, 1e-10)}
 
 
 
@@ -121,23 +123,24 @@ class Options:
     safeguard: bool
 
 
-def solve(session: Session, *, local: str = "LD_LBFGS", variant: str | None = None,
+def solve(session: Session, *, local: str | None = None, variant: str | None = None,
           xtol_rel: float = 1e-7, ftol_rel: float = 1e-10, local_xtol_rel: float | None = None,
           local_ftol_rel: float | None = None, local_maxeval: int = 200,
           local_fallback: str | None = "LD_SLSQP", max_restarts: int = 10,
           box_side_calls: int = 3, scaling: str = "gradient",
           stop_at_test: bool = True, projection: bool | None = None,
           safeguard: bool = True, max_failures: int = 20) -> Outcome:
+    pb = session.problem
+    if local is None:  # inequalities to SLSQP (AUGLAG_EQ), else L-BFGS (module docstring)
+        local = "LD_SLSQP" if pb.n_ineq else "LD_LBFGS"
     if local not in _LOCALS:
         raise ValueError(f"local must be one of {', '.join(_LOCALS)}, got {local!r}")
-    pb = session.problem
     if variant is None:
         variant = "AUGLAG_EQ" if local == "LD_SLSQP" else "AUGLAG"
-    gradient_based = local.startswith("LD_")
     if local_xtol_rel is None:
-        local_xtol_rel = 1e-5 if gradient_based else 1e-8
+        local_xtol_rel = LOCAL_TOLS[local][0]
     if local_ftol_rel is None:
-        local_ftol_rel = 1e-6 if gradient_based else 1e-10
+        local_ftol_rel = LOCAL_TOLS[local][1]
     if projection is None:
         projection = variant == "AUGLAG"
     if variant not in ("AUGLAG", "AUGLAG_EQ"):

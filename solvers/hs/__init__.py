@@ -30,7 +30,7 @@ __all__ = ["HSCase", "HS_SET", "hs_case", "TAGS"]
 
 _DATA = {**set_a.DATA, **set_b.DATA, **set_c.DATA}
 HS_SET: tuple[str, ...] = tuple(sorted(_DATA))
-TAGS = ("bounds", "eq", "unbounded", "degenerate")
+TAGS = ("bounds", "eq", "unbounded", "degenerate", "revised")
 
 
 class HSEvaluate:
