@@ -36,39 +36,24 @@ SET_OPTIONS = {"tol": 1e-6, "kkt_tol": 1e-4}
 # was checked against the literature (solvers/hs, benchmarks/README.md).
 KNOWN_FAILURES = {
     "casadi-ipopt": {
-        "HS020": "local minimum (-0.5, sqrt(3)/2), f = 40.199 (start projected onto x1 >= -0.5)",
-        "HS047": "the stationary point (1, 1, 1, 1, 1), f = 0, no minimum (the book's x*)",
-        "HS055": "not converged: IPOPT's own test passed on the feasible line at f = 6.80 "
-                 "(FD-noise multipliers through the rank-5 equalities), the kit's does not",
-        "HS108": "local minimum f = -0.674981 (Graham's largest small hexagon)",
+        "HS108": "local minimum f = -0.674981 (Graham's largest small hexagon); every IPOPT "
+                 "option tried (benchmarks/README.md) and the revised model tp108r end there "
+                 "or higher",
     },
     "scipy-bfgs-al": {
-        "HS002": "local minimum (-1.2247, 1.5), f = 4.941",
-        "HS020": "local minimum (-0.5, sqrt(3)/2), f = 40.199",
         "HS023": "local minimum (-1.618, 2.618), f = 9.472",
         "HS037": "KKT point (24.3, 0, 0), f = 0, not a minimum (grad f = 0 there)",
-        "HS055": "local minimum at the start's end of its feasible segment, f = 20/3",
         "HS081": "local minimum f = 0.4389",
     },
-    "nlopt-auglag": {
-        "HS020": "local minimum (-0.5, sqrt(3)/2), f = 40.199",
-        "HS023": "local minimum (-1.618, 2.618), f = 9.472",
-        "HS037": "KKT point (24.9, 0, 0), f = 0, not a minimum",
-        "HS047": "the stationary point (1, 1, 1, 1, 1), f = 0, no minimum (the book's x*)",
-        "HS055": "local minimum at the start's end of its feasible segment, f = 20/3",
-        "HS064": "not converged: FTOL_REACHED far out, f = 39,788",
-        "HS081": "KKT point f = 1.0",
-        "HS113": "not converged: AUGLAG ends short of the kit's test twice (stationarity "
-                 "0.039), f 1.5e-6 relative above f*",
-    },
+    "nlopt-auglag": {},
 }
 # total evaluations on the set: scipy-bfgs-al and nlopt-auglag on the base commit 62cdd39
 # measured 78,874 and 21,141 (default tolerances, benchmarks/README.md); now, with
-# SET_OPTIONS, 22,394 and 35,510, IPOPT 4,214
+# SET_OPTIONS, 22,061 and 16,072, IPOPT 4,327
 BEFORE = {"scipy-bfgs-al": 78874, "nlopt-auglag": 21141}
-TOTAL_MAX = {"scipy-bfgs-al": BEFORE["scipy-bfgs-al"] // 2,  # the issue's 2x, met 3.5x
-             "nlopt-auglag": int(1.2 * 35510),  # not 2x: 1.68x MORE (benchmarks/README.md)
-             "casadi-ipopt": int(1.2 * 4214)}
+TOTAL_MAX = {"scipy-bfgs-al": BEFORE["scipy-bfgs-al"] // 2,  # the issue's 2x, met 3.6x
+             "nlopt-auglag": int(1.2 * 16072),  # not 2x: 1.32x (benchmarks/README.md)
+             "casadi-ipopt": int(1.2 * 4327)}
 
 
 def _run(name, backend, **options):
@@ -178,8 +163,9 @@ def test_a_run_that_keeps_diverging_says_why_and_keeps_the_best_point(backend, m
 def test_dependent_constraints_do_not_hide_the_gradient():
     """HS055's six equalities have rank five: with its FD Jacobian (a singular value of FD
     noise, 7e-10 against 5.7) plain least-squares multipliers of 3e7 cancelled the gradient
-    at any point of its feasible line (stationarity 1e-8 at t = 0.68, where df/dt = -0.12);
-    with the ridge (solvers.kkt.RANK_TOL) the point fails the test, the optimum passes."""
+    at points of its feasible line (stationarity 1.1e-8 at t = 0.2, where df/dt = 1.04; the
+    revised bound x3 >= 1 keeps t <= 1/2); with the ridge (solvers.kkt.RANK_TOL) the point
+    fails the test, the optimum passes."""
     from solvers.session import Session
 
     case = hs_case("HS055")
@@ -190,9 +176,9 @@ def test_dependent_constraints_do_not_hide_the_gradient():
         rec, g, Je, Ji = s.derivatives(np.asarray(x, dtype=float))
         return s.kkt(rec, g, Je, Ji).stationarity
 
-    t = 0.68
+    t = 0.2
     on_line = [t, (t + 4) / 3, (5 - 4 * t) / 3, 1 - t, (2 - t) / 3, (1 + 4 * t) / 3]
-    assert stationarity(on_line) > 1e-3  # 6.6e-3: above kkt_tol (1e-3), as it must be
+    assert stationarity(on_line) > 1e-3  # 0.060: above kkt_tol (1e-3), as it must be
     assert stationarity(case.x_star) < 1e-6
 
 

@@ -86,8 +86,10 @@ class _OnBoxSide(Exception):
 
 
 _LOCALS = {"LD_LBFGS": nlopt.LD_LBFGS, "LD_SLSQP": nlopt.LD_SLSQP, "LN_BOBYQA": nlopt.LN_BOBYQA}
-# the subsidiary optimiser's (xtol_rel, ftol_rel) by default (module docstring)
-LOCAL_TOLS = {"LD_LBFGS": (1e-8, 1e-10), "LD_SLSQP": (1e-5, 1e-6), "LN_BOBYQA": (1e-8, 1e-10)}
+# the subsidiary optimiser's (xtol_rel, ftol_rel) by default; ("LD_LBFGS", "eq"): on
+# problems without inequalities (module docstring)
+LOCAL_TOLS = {"LD_LBFGS": (1e-5, 1e-6), ("LD_LBFGS", "eq"): (1e-8, 1e-10),
+              "LD_SLSQP": (1e-5, 1e-6), "LN_BOBYQA": (1e-8, 1e-10)}
 
 
 
@@ -131,16 +133,18 @@ def solve(session: Session, *, local: str | None = None, variant: str | None = N
           stop_at_test: bool = True, projection: bool | None = None,
           safeguard: bool = True, max_failures: int = 20) -> Outcome:
     pb = session.problem
-    if local is None:  # inequalities to SLSQP (AUGLAG_EQ), else L-BFGS (module docstring)
-        local = "LD_SLSQP" if pb.n_ineq else "LD_LBFGS"
+    if local is None:  # only inequalities: to SLSQP (AUGLAG_EQ); else L-BFGS (docstring)
+        local = "LD_SLSQP" if pb.n_ineq and not pb.n_eq else "LD_LBFGS"
     if local not in _LOCALS:
         raise ValueError(f"local must be one of {', '.join(_LOCALS)}, got {local!r}")
     if variant is None:
         variant = "AUGLAG_EQ" if local == "LD_SLSQP" else "AUGLAG"
+    tols = LOCAL_TOLS["LD_LBFGS", "eq"] if local == "LD_LBFGS" and not pb.n_ineq \
+        else LOCAL_TOLS[local]
     if local_xtol_rel is None:
-        local_xtol_rel = LOCAL_TOLS[local][0]
+        local_xtol_rel = tols[0]
     if local_ftol_rel is None:
-        local_ftol_rel = LOCAL_TOLS[local][1]
+        local_ftol_rel = tols[1]
     if projection is None:
         projection = variant == "AUGLAG"
     if variant not in ("AUGLAG", "AUGLAG_EQ"):
