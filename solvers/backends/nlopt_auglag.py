@@ -1,19 +1,30 @@
 """``nlopt-auglag``: NLopt AUGLAG / AUGLAG_EQ with a local optimiser fed by the kit's gradients.
 
-Options: ``local`` = 'LD_LBFGS' (default), 'LD_SLSQP' or 'LN_BOBYQA' (derivative-free);
-``variant`` = 'AUGLAG' (all constraints penalised) or 'AUGLAG_EQ' (only equalities penalised,
-inequalities passed to the local optimiser: needs LD_SLSQP). The local optimiser gets its own
-stopping rules (local_xtol_rel 1e-5, local_ftol_rel 1e-6 for the gradient-based LD_ ones,
-1e-8 / 1e-10 for LN_BOBYQA, which has no gradient to stop it otherwise; local_maxeval 200):
-each subproblem is solved only as far as the next multiplier update needs, because the kit's
-test, not the subproblem, decides convergence. With the earlier 1e-8 / 1e-10, LD_LBFGS spent
-up to 28 calls (196 evaluations) creeping along one subproblem of the default container
-study at a constant violation. With these tolerances and the projection below, the default
-study takes 225 evaluations to the kit's test (595 before both), and every
-Hock-Schittkowski case still meets the suite's 1e-6 (with the projection: HS071 266
-evaluations against 291 with the earlier tolerances, HS015 222 against 230). The outer
-AUGLAG stops on
-xtol_rel 1e-7 / ftol_rel 1e-10 between feasible iterates; constraint tolerances are feas_tol / 10.
+Options: ``local`` = 'LD_LBFGS', 'LD_SLSQP' or 'LN_BOBYQA' (derivative-free); ``variant`` =
+'AUGLAG' (all constraints penalised) or 'AUGLAG_EQ' (only equalities penalised, inequalities
+passed to the local optimiser: needs LD_SLSQP; the variant follows from ``local``).
+
+Defaults, by the problem's constraints (measured on the 70-problem HS set at tol 1e-6,
+kkt_tol 1e-4, and on the container test model ``tests/data/cup.toml``; benchmarks/README.md):
+
+- only inequalities: AUGLAG_EQ with LD_SLSQP, which keeps them itself (the 30 such problems
+  of the set: 1,490 evaluations, all solved, against 16,874 and four failures with
+  AUGLAG/L-BFGS);
+- only equalities (or none): AUGLAG with LD_LBFGS at local_xtol_rel 1e-8, local_ftol_rel
+  1e-10 (the 37 such problems: 13,970 against 20,152 at 1e-5 / 1e-6, and HS047, HS081
+  solved; at
+  1e-5 / 1e-6 a subproblem ends at a stationarity of about 1e-3, and AUGLAG then ends by its
+  own xtol short of kkt_tol 1e-4 and is restarted);
+- both: AUGLAG with LD_LBFGS at 1e-5 / 1e-6, as before. On the container test model (one
+  equality, inequalities) that takes 192 evaluations; AUGLAG_EQ/SLSQP took 264 and L-BFGS
+  at 1e-8 / 1e-10 312, to the same mass. With the earlier 1e-8 / 1e-10, LD_LBFGS spent up to
+  28 calls (196 evaluations) creeping along one subproblem of the default container study at
+  a constant violation.
+
+LN_BOBYQA, which has no gradient to stop it otherwise, gets 1e-8 / 1e-10; local_maxeval 200.
+Each subproblem is solved only as far as the next multiplier update needs, because the kit's
+test, not the subproblem, decides convergence. The outer AUGLAG stops on xtol_rel 1e-7 /
+ftol_rel 1e-10 between feasible iterates; constraint tolerances are feas_tol / 10.
 With ``stop_at_test=True`` (the default) it also stops at the first objective call with gradient
 whose point passes the kit's convergence test (violation, stationarity, complementarity: the
 test every backend is judged by, ``Session.passes``), instead of polishing on to its own xtol:

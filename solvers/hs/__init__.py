@@ -7,7 +7,20 @@ Examples for Nonlinear Programming Codes*, LNEMS 282, 1987). Each problem is pla
 (eq = 0, ge >= 0), its standard start point, its bounds, its published optimum f* and x*,
 and tags (``bounds``: only bounds; ``eq``: equality constraints only; ``unbounded``: f is
 unbounded below without its constraints; ``degenerate``: constant objective, an active
-constraint with a zero multiplier, or a singular constraint Jacobian at x*).
+constraint with a zero multiplier, or a singular constraint Jacobian at x*; ``revised``: see
+below).
+
+Revised models: HS002, HS016, HS020 (x1 >= 0), HS047 (x5 >= 6/5) and HS055 (x3 >= 1) carry the
+bounds of K. Schittkowski's and S. K. H. Seidl's revised Hock-Schittkowski models (the "r"
+variants tp002r, tp016r, tp020r, tp047r, tp055r; stfmc.de, also the AMPL files of
+``zanellia/feasible_sqp``), added "such that some unwanted secondary minimum is excluded".
+f* and x* are the book's (HS047: the best known minimum, as in tp047r); the book's bounds
+admit a secondary minimum next to the standard start (HS002 f = 4.941 at x1 = -1.2247; HS016
+23.14 and HS020 40.199 at x1 = -1/2; HS055 20/3 at x3 = 0) or, for HS047, a stationary
+point that is no minimum (1, ..., 1). The other revised models (tp008r, tp026r, tp033r,
+tp040r, tp056r, tp108r, ...) are not used: tp040r and tp056r would bound the problems that
+test the safeguards, and tp108r changes the objective (benchmarks/README.md, "The set
+against the literature").
 
 ``hs_case(name)`` gives an ``HSCase`` with a black-box ``solvers.Problem`` in the kit's
 convention (ineq = -ge <= 0). The evaluate functions are module-level objects, hence

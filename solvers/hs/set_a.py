@@ -199,9 +199,11 @@ _S7 = np.sqrt(7.0)
 
 # name: (function, x0, lower, upper, f*, x*, tags); tags: "bounds" (only bounds),
 # "eq" (equalities only), "unbounded" (f unbounded below without its constraints),
-# "degenerate" (no strict complementarity / LICQ fails / constant objective)
+# "degenerate" (no strict complementarity / LICQ fails / constant objective), "revised"
+# (a bound of the revised models, solvers/hs)
 DATA = {
     "HS001": (hs001, [-2, 1], [-INF, -1.5], None, 0.0, [1, 1], ("bounds",)),
+    # revised x1 >= 0 (the book: none)
     "HS002": (hs002, [-2, 1], [0, 1.5], None, _rosen([_A, 1.5]), [_A, 1.5], ("bounds", "revised")),
     "HS003": (hs003, [10, 1], [-INF, 0], None, 0.0, [0, 0], ("bounds",)),
     "HS004": (hs004, [1.125, 0.125], [1, 0], None, 8 / 3, [1, 0], ("bounds",)),
@@ -217,11 +219,13 @@ DATA = {
     "HS012": (hs012, [0, 0], None, None, -30.0, [2, 3], ()),
     "HS014": (hs014, [2, 2], None, None, 9 - 2.875 * _S7, [(_S7 - 1) / 2, (_S7 + 1) / 4], ()),
     "HS015": (hs015, [-2, 1], None, [0.5, INF], 306.5, [0.5, 2], ()),
+    # revised x1 >= 0 (the book: x1 >= -1/2)
     "HS016": (hs016, [-2, 1], [0, -INF], [0.5, 1], 0.25, [0.5, 0.25], ("revised",)),
     "HS017": (hs017, [-2, 1], [-0.5, -INF], [0.5, 1], 1.0, [0, 0], ("degenerate",)),
     "HS018": (hs018, [2, 2], [2, 0], [50, 50], 5.0, [np.sqrt(250), np.sqrt(2.5)], ()),
     "HS019": (hs019, [20.1, 5.84], [13, 0], [100, 100], -6961.81381,
               [14.095, 5 - np.sqrt(100 - 9.095 ** 2)], ("unbounded",)),
+    # revised x1 >= 0 (the book: x1 >= -1/2)
     "HS020": (hs020, [-2, 1], [0, -INF], [0.5, INF], 81.5 - 25 * S3, [0.5, S3 / 2], ("revised",)),
     "HS021": (hs021, [-1, -1], [2, -50], [50, 50], -99.96, [2, 0], ()),
     "HS022": (hs022, [2, 2], None, None, 1.0, [1, 1], ()),

@@ -191,6 +191,7 @@ DATA = {
     # constraints' tangent (a, a, -a, -3a, -a) the cubic term (x2 - x3)^3 = 8a^3 falls for a < 0.
     # f* and x*: the best known minimum (S. K. H. Seidl's revised Hock-Schittkowski models,
     # tp047r, "best known objective = -0.02671418269394084"), a strict local minimum here
+    # revised x5 >= 6/5 (the book: no bounds)
     "HS047": (hs047, [2, R2, -1, 2 - R2, 0.5], [-INF] * 4 + [1.2], None, -0.02671418269394084,
               _X47, ("revised",)),
     "HS048": (hs048, [3, 5, -3, 2, -2], None, None, 0.0, [1] * 5, ("eq",)),
@@ -201,8 +202,9 @@ DATA = {
               list(np.array([-33, 11, 180, -158, 11]) / 349), ("eq",)),
     "HS053": (hs053, [2] * 5, [-10] * 5, [10] * 5, 176 / 43,
               list(np.array([-33, 11, 27, -5, 11]) / 43), ()),
+    # equalities of rank 5; revised x3 >= 1 (the book: x3 >= 0)
     "HS055": (hs055, [1, 2, 0, 0, 0, 2], [0, 0, 1, 0, 0, 0], [1, INF, INF, 1, INF, INF], 19 / 3,
-              [0, 4 / 3, 5 / 3, 1, 2 / 3, 1 / 3], ("degenerate", "revised")),  # equalities of rank 5
+              [0, 4 / 3, 5 / 3, 1, 2 / 3, 1 / 3], ("degenerate", "revised")),
     "HS056": (hs056, [1, 1, 1, _A56, _A56, _A56, _B56], None, None, -3.456,
               [2.4, 1.2, 1.2, np.arcsin(np.sqrt(4 / 7)), np.arcsin(np.sqrt(2 / 7)),
                np.arcsin(np.sqrt(2 / 7)), np.pi / 2], ("eq", "unbounded")),
