@@ -27,12 +27,14 @@ import numpy as np
 
 from .evaluator import EvaluationRecord
 
-__all__ = ["project", "MAX_STEPS", "MAX_VIOLATION", "MAX_MOVE"]
+__all__ = ["project", "feasible_start", "MAX_STEPS", "MAX_VIOLATION", "MAX_MOVE"]
 
 MAX_STEPS = 6  # chord steps; then the point is kept if its violation is <= feas_tol
 MAX_VIOLATION = 1e-2  # only from points whose violation is at most this (normalised units)
 MAX_MOVE = 0.05  # |step|_inf <= MAX_MOVE * max(1, |x|_inf): a projection, not a search
 BOUND_TOL = 1e-12  # relative distance at which a variable counts as on its bound
+START_STEPS = 10  # Gauss-Newton steps of feasible_start, each with its FD Jacobian
+START_HALVINGS = 8  # step halvings per Gauss-Newton step before feasible_start gives up
 
 
 def _active(rec: EvaluationRecord, Je, Ji, mu):
@@ -75,3 +77,36 @@ def project(session, rec: EvaluationRecord, Je, Ji, mu) -> EvaluationRecord | No
         if cur.max_violation <= target:
             return cur
     return cur if cur.max_violation <= session.feas_tol else None
+
+
+def feasible_start(session, x, lo, hi):
+    """A start on the equality constraints: from x, up to ``START_STEPS`` least-norm
+    Gauss-Newton steps x <- x - J^+ h(x) (J the FD Jacobian of the equalities at x, one
+    batch per step; inside [lo, hi] by clipping), each halved until the violation falls (at
+    most ``START_HALVINGS`` times), until it is at most feas_tol / 10. Returns the last
+    point reached (x itself when no step lowers the violation or a point fails). For
+    equality-only problems, where NLopt's AUGLAG starts its penalty from 2|f0| / |h0|^2 and
+    a start far from the constraints makes its first subproblems nearly unconstrained
+    (docs/theory.md, "NLopt's subsidiary optimiser by the constraints").
+    """
+    from .errors import PointFailed
+
+    x = np.clip(np.asarray(x, dtype=float), lo, hi)
+    target = 0.1 * session.feas_tol
+    for _ in range(START_STEPS):
+        try:
+            rec, _, Je, _ = session.derivatives(x)
+        except PointFailed:
+            return x
+        if rec.max_violation <= target:
+            return x
+        step, t = -np.linalg.pinv(Je, rcond=1e-10) @ rec.eq, 1.0
+        for _ in range(START_HALVINGS):
+            trial = session.value(np.clip(x + t * step, lo, hi))
+            if trial.ok and trial.max_violation < rec.max_violation:
+                break
+            t *= 0.5
+        else:
+            return x
+        x = trial.x
+    return x

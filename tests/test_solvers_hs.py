@@ -49,10 +49,10 @@ KNOWN_FAILURES = {
 }
 # total evaluations on the set: scipy-bfgs-al and nlopt-auglag on the base commit 62cdd39
 # measured 78,874 and 21,141 (default tolerances, benchmarks/README.md); now, with
-# SET_OPTIONS, 22,061 and 16,072, IPOPT 4,327
+# SET_OPTIONS, 22,061 and 10,749 (at the default tolerances 18,898 and 9,482), IPOPT 4,327
 BEFORE = {"scipy-bfgs-al": 78874, "nlopt-auglag": 21141}
 TOTAL_MAX = {"scipy-bfgs-al": BEFORE["scipy-bfgs-al"] // 2,  # the issue's 2x, met 3.6x
-             "nlopt-auglag": int(1.2 * 16072),  # not 2x: 1.32x (benchmarks/README.md)
+             "nlopt-auglag": int(1.2 * 10749),  # 1.97x (2.23x at the default tolerances)
              "casadi-ipopt": int(1.2 * 4327)}
 
 
@@ -68,21 +68,33 @@ def _run(name, backend, **options):
 @pytest.mark.parametrize("name", ["HS040", "HS024", "HS080"])
 def test_core_backends_on_unbounded_and_bounded_problems(name, backend):
     """HS040 and HS024 are unbounded below without their constraints; HS080 has bounds and
-    equalities. Measured: scipy-bfgs-al 301 / 135 / 301 evaluations, NLopt 716 / 399 / 589,
+    equalities. Measured: scipy-bfgs-al 301 / 135 / 301 evaluations, NLopt 227 / 15 / 643,
     IPOPT 30 / 48 / 36."""
     case, r = _run(name, backend)
     assert case.solved(r.fun, r.max_violation), r
-    assert r.n_evaluations <= 1500, r  # 2x the largest measured (716)
+    assert r.n_evaluations <= 1500, r  # 2x the largest measured (716 before NLopt's scale)
+
+
+def _raw_start(backend, monkeypatch):
+    """NLopt from the standard start itself with its objective unscaled (OBJECTIVE_SCALE 0):
+    by default it starts on the equalities with f scaled, and then HS040 converges without
+    the safeguard (measured: f = -0.2499999 in 266 evaluations), so no run-away to guard."""
+    if backend == "nlopt-auglag":
+        import solvers.backends.nlopt_auglag as na
+
+        monkeypatch.setattr(na, "OBJECTIVE_SCALE", 0.0)
 
 
 @pytest.mark.parametrize("backend", ["scipy-bfgs-al", "nlopt-auglag"])
-def test_safeguard_recovers_an_unbounded_subproblem(backend):
+def test_safeguard_recovers_an_unbounded_subproblem(backend, monkeypatch):
     """HS040 from its standard start: without the safeguard both AL backends run away
     (scipy-bfgs-al past |x| = 1e9 and f = -6.8e23 in its first 1100 evaluations, and on to a
     spurious "feasible" f = 3.3e14 at evaluation 38,486, where the constraints are below the
-    round-off of their terms; NLopt to f = 1.7e114 at a violation of 2.6e72 in 884); with it
-    the first subproblem trips it (scipy-bfgs-al: f fell from -0.41 to -480 with the violation
-    up from 0.29 to 33) and the run converges to f* = -0.25 (301 and 716 evaluations)."""
+    round-off of their terms; NLopt, from the raw start, to f = 1.7e114 at a violation of
+    2.6e72 in 1,294); with it the first subproblem trips it (scipy-bfgs-al: f fell from -0.41
+    to -480 with the violation up from 0.29 to 33) and the run converges to f* = -0.25 (301
+    and 547 evaluations)."""
+    _raw_start(backend, monkeypatch)
     case, off = _run("HS040", backend, safeguard=False, max_evaluations=2000)
     assert not case.solved(off.fun, off.max_violation) and abs(off.fun) > 1e6, off
     case, on = _run("HS040", backend)
@@ -153,6 +165,7 @@ def test_a_run_that_keeps_diverging_says_why_and_keeps_the_best_point(backend, m
     import solvers.safeguard
 
     monkeypatch.setattr(solvers.safeguard, "MAX_TRIPS", 0)
+    _raw_start(backend, monkeypatch)
     case, r = _run("HS040", backend)
     assert "augmented Lagrangian diverges" in r.message, r
     assert "f fell" in r.message or "x moved" in r.message, r
@@ -191,3 +204,27 @@ def test_the_al_start_is_pushed_inside_its_bounds():
     x = pushed_inside(np.array([0.0, 0.0, 3.0, 5.0, 1.0]), np.array([0, 0, 0, -inf, 1.0]),
                       np.array([inf, inf, 5, 5, 1.0]), BOUND_PUSH)
     np.testing.assert_allclose(x, [0.01, 0.01, 3.0, 4.95, 1.0])
+
+
+def test_nlopt_starts_equality_problems_on_their_constraints(monkeypatch):
+    """Without inequalities NLopt starts on the equalities (restore.feasible_start) and sees
+    f / (10 max(1, |grad f|)) (OBJECTIVE_SCALE): its AUGLAG penalty, started at 2|f0|/|h0|^2
+    and capped at 10, is then large enough for the first subproblems to keep near the
+    constraints. HS079 (start violation 7.8): Gauss-Newton reaches 4.3e-9 in 30 evaluations;
+    the runs, measured: HS052 258 against 1,266 from the raw start unscaled, HS079 360 / 866,
+    HS081 168 / 1,153, all solved either way."""
+    import solvers.backends.nlopt_auglag as na
+    from solvers.restore import feasible_start
+    from solvers.session import Session
+
+    pb = hs_case("HS079").problem
+    s = Session(pb, solvers.Evaluator(pb), backend="test")
+    x = feasible_start(s, pb.x0, pb.lower, pb.upper)
+    assert s.value(x).max_violation <= 0.1 * s.feas_tol and s.evaluator.n_distinct <= 60
+    for name in ("HS052", "HS079"):
+        case, new = _run(name, "nlopt-auglag", **SET_OPTIONS)
+        with monkeypatch.context() as m:
+            m.setattr(na, "OBJECTIVE_SCALE", 0.0)
+            _, raw = _run(name, "nlopt-auglag", **SET_OPTIONS)
+        assert case.solved(new.fun, new.max_violation) and case.solved(raw.fun, raw.max_violation)
+        assert new.n_evaluations < 0.6 * raw.n_evaluations, (new, raw)  # measured 0.20, 0.42

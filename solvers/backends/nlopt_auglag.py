@@ -80,6 +80,7 @@ import nlopt
 import numpy as np
 
 from ..errors import PassedTest
+from ..restore import feasible_start
 from ..safeguard import PENALTY_BOOST, Diverged, Guard
 from ..scaling import check_scaling, gradient_weights
 from ..session import MIDSEARCH_MARGIN, Outcome, Session
@@ -88,6 +89,9 @@ from ..stepback import BOUND_PUSH, pushed_inside, run_guarded
 NAME = "nlopt-auglag"
 RESTART_UNCONVERGED = 1  # AUGLAG runs restarted after ending short of the kit's test
 PERSIST = 3  # successive diverging objective calls that trip the safeguard (see objective)
+# without inequalities NLopt sees f / (OBJECTIVE_SCALE max(1, |grad f|_inf)) from a start on
+# the equalities (module docstring; 0 switches both off)
+OBJECTIVE_SCALE = 10.0
 
 
 class _OnBoxSide(Exception):
@@ -182,6 +186,18 @@ class _Run:
         self.guard = Guard(session.feas_tol) if (opts.safeguard and pb.n_eq + pb.n_ineq) \
             else None
         self.pen = 0.0  # the safeguard's own quadratic penalty on the scaled constraints
+        self.fscale = 1.0  # NLopt sees (f + the safeguard's penalty) / fscale
+
+    def start(self, x, lo, hi):
+        """The first start: on the equalities, with NLopt's objective scale set there, for
+        problems with equalities and no inequalities (module docstring); else x."""
+        pb = self.session.problem
+        if not OBJECTIVE_SCALE or pb.n_ineq or not pb.n_eq:
+            return x
+        x = feasible_start(self.session, x, lo, hi)
+        _, g, _, _ = self.session.derivatives(x)
+        self.fscale = OBJECTIVE_SCALE * max(1.0, float(np.max(np.abs(g))))
+        return x
 
     def set_weights(self, x):
         if not self.weights:
@@ -209,12 +225,13 @@ class _Attempt:
         self.box_lo, self.box_hi = lo > pb.lower, hi < pb.upper  # sides of a step-back box
         self.on_side = 0
         self.diverging = 0  # successive objective calls the safeguard found diverging
-        if not run.weights:  # the run's first start: inside its bounds (stepback.BOUND_PUSH)
+        first = not run.weights
+        if first:  # the run's first start: inside its bounds (stepback.BOUND_PUSH)
             x = pushed_inside(np.clip(np.asarray(x, dtype=float), lo, hi), lo, hi, BOUND_PUSH)
-        self.x = x
         self.callbacks = (self.guarded(self.objective), self.guarded(self.eq_con),
                           self.guarded(self.ineq_con))
         run.set_weights(np.clip(np.asarray(x, dtype=float), lo, hi))
+        self.x = run.start(x, lo, hi) if first else x
         self.opt = nlopt.opt(getattr(nlopt, self.o.variant), pb.n)
         self.used = self.o.local
         self.set_local(self.used)
@@ -291,7 +308,9 @@ class _Attempt:
                 raise _OnBoxSide(np.array(z, dtype=float))
         else:
             self.on_side = 0
-        return value
+        if grad.size > 0:
+            grad[:] /= run.fscale
+        return value / run.fscale
 
     def eq_con(self, result, z, grad):
         rec, _, Je, _ = self.data(z, grad.size > 0)
