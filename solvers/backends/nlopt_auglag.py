@@ -12,9 +12,17 @@ kkt_tol 1e-4, and on the container test model ``tests/data/cup.toml``; benchmark
   AUGLAG/L-BFGS);
 - only equalities (or none): AUGLAG with LD_LBFGS at local_xtol_rel 1e-8, local_ftol_rel
   1e-10 (the 37 such problems: 13,970 against 20,152 at 1e-5 / 1e-6, and HS047, HS081
-  solved; at
-  1e-5 / 1e-6 a subproblem ends at a stationarity of about 1e-3, and AUGLAG then ends by its
-  own xtol short of kkt_tol 1e-4 and is restarted);
+  solved; at 1e-5 / 1e-6 a subproblem ends at a stationarity of about 1e-3, and AUGLAG then
+  ends by its own xtol short of kkt_tol 1e-4 and is restarted). With equalities, the first
+  start is moved onto them (``restore.feasible_start``: least-norm Gauss-Newton steps with
+  the FD Jacobian) and NLopt sees f / s, s = ``OBJECTIVE_SCALE`` (10) max(1, |grad f|_inf)
+  there. AUGLAG starts its penalty at 2|f0| / |h0|^2, capped at 10: from a start far from
+  the constraints it is tiny (HS079: 0.03) and its first subproblems nearly ignore them;
+  from a start on them it is the cap, and the scale makes the cap large against f's
+  curvature. The 37 problems: 8,647 evaluations (s = max(1, |grad f|): 10,348; 5 max(..):
+  8,284 and HS052 lost; 20 max(..): 8,355; 30 max(..): 9,141; 100 max(..): 10,069; the start
+  alone, unscaled: 11,588; the factor is a round value in the flat part of that range, not
+  the best of it);
 - both: AUGLAG with LD_LBFGS at 1e-5 / 1e-6, as before. On the container test model (one
   equality, inequalities) that takes 192 evaluations; AUGLAG_EQ/SLSQP took 264 and L-BFGS
   at 1e-8 / 1e-10 312, to the same mass. With the earlier 1e-8 / 1e-10, LD_LBFGS spent up to
