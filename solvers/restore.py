@@ -87,7 +87,7 @@ def feasible_start(session, x, lo, hi):
     point reached (x itself when no step lowers the violation or a point fails). For
     equality-only problems, where NLopt's AUGLAG starts its penalty from 2|f0| / |h0|^2 and
     a start far from the constraints makes its first subproblems nearly unconstrained
-    (docs/theory.md, "NLopt's subsidiary optimiser by the constraints").
+    (docs/theory.md, "Safeguards of the augmented-Lagrangian backends").
     """
     from .errors import PointFailed
 
