@@ -1,19 +1,38 @@
 """``nlopt-auglag``: NLopt AUGLAG / AUGLAG_EQ with a local optimiser fed by the kit's gradients.
 
-Options: ``local`` = 'LD_LBFGS' (default), 'LD_SLSQP' or 'LN_BOBYQA' (derivative-free);
-``variant`` = 'AUGLAG' (all constraints penalised) or 'AUGLAG_EQ' (only equalities penalised,
-inequalities passed to the local optimiser: needs LD_SLSQP). The local optimiser gets its own
-stopping rules (local_xtol_rel 1e-5, local_ftol_rel 1e-6 for the gradient-based LD_ ones,
-1e-8 / 1e-10 for LN_BOBYQA, which has no gradient to stop it otherwise; local_maxeval 200):
-each subproblem is solved only as far as the next multiplier update needs, because the kit's
-test, not the subproblem, decides convergence. With the earlier 1e-8 / 1e-10, LD_LBFGS spent
-up to 28 calls (196 evaluations) creeping along one subproblem of the default container
-study at a constant violation. With these tolerances and the projection below, the default
-study takes 225 evaluations to the kit's test (595 before both), and every
-Hock-Schittkowski case still meets the suite's 1e-6 (with the projection: HS071 266
-evaluations against 291 with the earlier tolerances, HS015 222 against 230). The outer
-AUGLAG stops on
-xtol_rel 1e-7 / ftol_rel 1e-10 between feasible iterates; constraint tolerances are feas_tol / 10.
+Options: ``local`` = 'LD_LBFGS', 'LD_SLSQP' or 'LN_BOBYQA' (derivative-free); ``variant`` =
+'AUGLAG' (all constraints penalised) or 'AUGLAG_EQ' (only equalities penalised, inequalities
+passed to the local optimiser: needs LD_SLSQP; the variant follows from ``local``).
+
+Defaults, by the problem's constraints (measured on the 70-problem HS set at tol 1e-6,
+kkt_tol 1e-4, and on the container test model ``tests/data/cup.toml``; benchmarks/README.md):
+
+- only inequalities: AUGLAG_EQ with LD_SLSQP, which keeps them itself (the 30 such problems
+  of the set: 1,490 evaluations, all solved, against 16,874 and four failures with
+  AUGLAG/L-BFGS);
+- only equalities (or none): AUGLAG with LD_LBFGS at local_xtol_rel 1e-8, local_ftol_rel
+  1e-10 (the 37 such problems: 13,970 against 20,152 at 1e-5 / 1e-6, and HS047, HS081
+  solved; at 1e-5 / 1e-6 a subproblem ends at a stationarity of about 1e-3, and AUGLAG then
+  ends by its own xtol short of kkt_tol 1e-4 and is restarted). With equalities, the first
+  start is moved onto them (``restore.feasible_start``: least-norm Gauss-Newton steps with
+  the FD Jacobian) and NLopt sees f / s, s = ``OBJECTIVE_SCALE`` (10) max(1, |grad f|_inf)
+  there. AUGLAG starts its penalty at 2|f0| / |h0|^2, capped at 10: from a start far from
+  the constraints it is tiny (HS079: 0.03) and its first subproblems nearly ignore them;
+  from a start on them it is the cap, and the scale makes the cap large against f's
+  curvature. The 37 problems: 8,647 evaluations (s = max(1, |grad f|): 10,348; 5 max(..):
+  8,284 and HS052 lost; 20 max(..): 8,355; 30 max(..): 9,141; 100 max(..): 10,069; the start
+  alone, unscaled: 11,588; the factor is a round value in the flat part of that range, not
+  the best of it);
+- both: AUGLAG with LD_LBFGS at 1e-5 / 1e-6, as before. On the container test model (one
+  equality, inequalities) that takes 192 evaluations; AUGLAG_EQ/SLSQP took 264 and L-BFGS
+  at 1e-8 / 1e-10 312, to the same mass. With the earlier 1e-8 / 1e-10, LD_LBFGS spent up to
+  28 calls (196 evaluations) creeping along one subproblem of the default container study at
+  a constant violation.
+
+LN_BOBYQA, which has no gradient to stop it otherwise, gets 1e-8 / 1e-10; local_maxeval 200.
+Each subproblem is solved only as far as the next multiplier update needs, because the kit's
+test, not the subproblem, decides convergence. The outer AUGLAG stops on xtol_rel 1e-7 /
+ftol_rel 1e-10 between feasible iterates; constraint tolerances are feas_tol / 10.
 With ``stop_at_test=True`` (the default) it also stops at the first objective call with gradient
 whose point passes the kit's convergence test (violation, stationarity, complementarity: the
 test every backend is judged by, ``Session.passes``), instead of polishing on to its own xtol:
@@ -69,6 +88,7 @@ import nlopt
 import numpy as np
 
 from ..errors import PassedTest
+from ..restore import feasible_start
 from ..safeguard import PENALTY_BOOST, Diverged, Guard
 from ..scaling import check_scaling, gradient_weights
 from ..session import MIDSEARCH_MARGIN, Outcome, Session
@@ -77,6 +97,9 @@ from ..stepback import BOUND_PUSH, pushed_inside, run_guarded
 NAME = "nlopt-auglag"
 RESTART_UNCONVERGED = 1  # AUGLAG runs restarted after ending short of the kit's test
 PERSIST = 3  # successive diverging objective calls that trip the safeguard (see objective)
+# without inequalities NLopt sees f / (OBJECTIVE_SCALE max(1, |grad f|_inf)) from a start on
+# the equalities (module docstring; 0 switches both off)
+OBJECTIVE_SCALE = 10.0
 
 
 class _OnBoxSide(Exception):
@@ -86,6 +109,10 @@ class _OnBoxSide(Exception):
 
 
 _LOCALS = {"LD_LBFGS": nlopt.LD_LBFGS, "LD_SLSQP": nlopt.LD_SLSQP, "LN_BOBYQA": nlopt.LN_BOBYQA}
+# the subsidiary optimiser's (xtol_rel, ftol_rel) by default; ("LD_LBFGS", "eq"): on
+# problems without inequalities (module docstring)
+LOCAL_TOLS = {"LD_LBFGS": (1e-5, 1e-6), ("LD_LBFGS", "eq"): (1e-8, 1e-10),
+              "LD_SLSQP": (1e-5, 1e-6), "LN_BOBYQA": (1e-8, 1e-10)}
 
 
 
@@ -121,23 +148,26 @@ class Options:
     safeguard: bool
 
 
-def solve(session: Session, *, local: str = "LD_LBFGS", variant: str | None = None,
+def solve(session: Session, *, local: str | None = None, variant: str | None = None,
           xtol_rel: float = 1e-7, ftol_rel: float = 1e-10, local_xtol_rel: float | None = None,
           local_ftol_rel: float | None = None, local_maxeval: int = 200,
           local_fallback: str | None = "LD_SLSQP", max_restarts: int = 10,
           box_side_calls: int = 3, scaling: str = "gradient",
           stop_at_test: bool = True, projection: bool | None = None,
           safeguard: bool = True, max_failures: int = 20) -> Outcome:
+    pb = session.problem
+    if local is None:  # only inequalities: to SLSQP (AUGLAG_EQ); else L-BFGS (docstring)
+        local = "LD_SLSQP" if pb.n_ineq and not pb.n_eq else "LD_LBFGS"
     if local not in _LOCALS:
         raise ValueError(f"local must be one of {', '.join(_LOCALS)}, got {local!r}")
-    pb = session.problem
     if variant is None:
         variant = "AUGLAG_EQ" if local == "LD_SLSQP" else "AUGLAG"
-    gradient_based = local.startswith("LD_")
+    tols = LOCAL_TOLS["LD_LBFGS", "eq"] if local == "LD_LBFGS" and not pb.n_ineq \
+        else LOCAL_TOLS[local]
     if local_xtol_rel is None:
-        local_xtol_rel = 1e-5 if gradient_based else 1e-8
+        local_xtol_rel = tols[0]
     if local_ftol_rel is None:
-        local_ftol_rel = 1e-6 if gradient_based else 1e-10
+        local_ftol_rel = tols[1]
     if projection is None:
         projection = variant == "AUGLAG"
     if variant not in ("AUGLAG", "AUGLAG_EQ"):
@@ -164,6 +194,18 @@ class _Run:
         self.guard = Guard(session.feas_tol) if (opts.safeguard and pb.n_eq + pb.n_ineq) \
             else None
         self.pen = 0.0  # the safeguard's own quadratic penalty on the scaled constraints
+        self.fscale = 1.0  # NLopt sees (f + the safeguard's penalty) / fscale
+
+    def start(self, x, lo, hi):
+        """The first start: on the equalities, with NLopt's objective scale set there, for
+        problems with equalities and no inequalities (module docstring); else x."""
+        pb = self.session.problem
+        if not OBJECTIVE_SCALE or pb.n_ineq or not pb.n_eq:
+            return x
+        x = feasible_start(self.session, x, lo, hi)
+        _, g, _, _ = self.session.derivatives(x)
+        self.fscale = OBJECTIVE_SCALE * max(1.0, float(np.max(np.abs(g))))
+        return x
 
     def set_weights(self, x):
         if not self.weights:
@@ -191,12 +233,13 @@ class _Attempt:
         self.box_lo, self.box_hi = lo > pb.lower, hi < pb.upper  # sides of a step-back box
         self.on_side = 0
         self.diverging = 0  # successive objective calls the safeguard found diverging
-        if not run.weights:  # the run's first start: inside its bounds (stepback.BOUND_PUSH)
+        first = not run.weights
+        if first:  # the run's first start: inside its bounds (stepback.BOUND_PUSH)
             x = pushed_inside(np.clip(np.asarray(x, dtype=float), lo, hi), lo, hi, BOUND_PUSH)
-        self.x = x
         self.callbacks = (self.guarded(self.objective), self.guarded(self.eq_con),
                           self.guarded(self.ineq_con))
         run.set_weights(np.clip(np.asarray(x, dtype=float), lo, hi))
+        self.x = run.start(x, lo, hi) if first else x
         self.opt = nlopt.opt(getattr(nlopt, self.o.variant), pb.n)
         self.used = self.o.local
         self.set_local(self.used)
@@ -273,7 +316,9 @@ class _Attempt:
                 raise _OnBoxSide(np.array(z, dtype=float))
         else:
             self.on_side = 0
-        return value
+        if grad.size > 0:
+            grad[:] /= run.fscale
+        return value / run.fscale
 
     def eq_con(self, result, z, grad):
         rec, _, Je, _ = self.data(z, grad.size > 0)
