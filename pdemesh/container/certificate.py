@@ -159,7 +159,7 @@ def _imperfect_rows(model, x, label, outputs, amplitude: float, reserve: float,
     try:
         a = model.analyse(x, backend="native", analysis="nonlinear", fe=False)
         d, wall = a.design, a.mesh
-        base = model.shell_model(wall, model.element_thickness(d.values, wall.n_triangles),
+        base = model.shell_model(wall, model.wall_thickness(d, wall),
                                  "nonlinear")
         mode = buckle(base, n_modes=1, membrane=model.spec.membrane,
                       count_negative=False).modes[0]

@@ -4,11 +4,14 @@
     [model]          type = "container", thickness, rim_load, volume_target, stress_measure,
                      stress_fraction, backend, ks_rho, rim_zone, analysis, layers, load_steps,
                      ccx, membrane, buckling_min, buckling_modes, buckling_rho,
-                     [model.material], [model.rim_bead], [model.base_band]
+                     [model.material], [model.rim_bead], [model.base_band],
+                     [model.thickness_profile]
 
 Design variables: the geometric ones of :mod:`pdemesh.geometry`, plus ``thickness`` (the wall
-thickness in m), ``thickness_scale`` (a factor on ``[model] thickness``) and
-``rim_bead.thickness`` / ``base_band.thickness`` (m). Units: SI (m, N, Pa, kg).
+thickness in m), ``thickness_scale`` (a factor on ``[model] thickness``),
+``rim_bead.thickness`` / ``base_band.thickness`` (m) and, with a thickness profile,
+``thickness_profile.0``, ``thickness_profile.1``, ... (m, its control values;
+:mod:`pdemesh.container.profile`). Units: SI (m, N, Pa, kg).
 """
 
 from __future__ import annotations
@@ -18,6 +21,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from pdemesh.container.profile import ProfileSpec
 from pdemesh.errors import InputError, InputWarning
 from pdemesh.geometry import GeometryConfig, MeshSpec, parse_geometry
 from pdemesh.validate import Section
@@ -84,6 +88,7 @@ class ContainerSpec:
     material: MaterialSpec = MaterialSpec()
     rim_bead: BandSpec | None = None
     base_band: BandSpec | None = None
+    thickness_profile: ProfileSpec | None = None  # replaces the uniform wall thickness
 
 
 @dataclass(frozen=True)
@@ -110,7 +115,13 @@ class ContainerConfig:
         return replace(self, model=replace(self.model, **changes))
 
     def thinnest_wall(self) -> float:
-        """The thinnest wall (m) any design of the study can have (what meshes resolve)."""
+        """The thinnest wall (m) any design of the study can have (what meshes resolve); with
+        a thickness profile, its smallest control value or lower bound."""
+        profile = self.model.thickness_profile
+        if profile is not None:
+            low = {v.name: v.lower for v in self.variables}
+            return min(low.get(n, t) for n, t in zip(profile.names(), profile.values,
+                                                     strict=True))
         t = self.model.thickness
         for v in self.variables:
             if v.name == "thickness":
@@ -120,7 +131,11 @@ class ContainerConfig:
         return t
 
     def thickness(self, values: dict[str, float]) -> float:
-        """Wall thickness (m) of a design."""
+        """Wall thickness (m) of a design; with a thickness profile its thinnest point."""
+        if self.model.thickness_profile is not None:
+            from pdemesh.container.profile import thinnest
+
+            return thinnest(self.model.thickness_profile, values)
         t = values.get("thickness", self.model.thickness)
         return t * values.get("thickness_scale", 1.0)
 
@@ -147,6 +162,8 @@ def parse(raw: dict, source: str, mtype: str = "container") -> ContainerConfig:
         if name == "thickness_scale":
             return VariableRule(default=1.0, positive=True)
         band, _, field = name.partition(".")
+        if band == "thickness_profile":
+            return _profile_rule(model.thickness_profile, field)
         if band in BANDS and field == "thickness":
             spec = getattr(model, band)
             if spec is None:
@@ -155,7 +172,8 @@ def parse(raw: dict, source: str, mtype: str = "container") -> ContainerConfig:
                                 unit="m")
         r = geometry.variable_rule(name)
         if r.reason and r.reason.startswith("unknown design variable"):  # the full list
-            own = [*THICKNESS_VARIABLES, *(f"{b}.thickness" for b in BANDS)]
+            own = [*THICKNESS_VARIABLES, *(f"{b}.thickness" for b in BANDS),
+                   "thickness_profile.I"]
             return VariableRule(reason=f"{r.reason}; or {', '.join(own)}")
         return r
 
@@ -163,6 +181,10 @@ def parse(raw: dict, source: str, mtype: str = "container") -> ContainerConfig:
     if set(THICKNESS_VARIABLES) <= set(variables.names):
         raise InputError("use either thickness or thickness_scale, not both", source=source,
                          key="variables")
+    if model.thickness_profile is not None and set(THICKNESS_VARIABLES) & set(variables.names):
+        raise InputError("a thickness profile replaces the uniform wall thickness: use the "
+                         "variables thickness_profile.I instead of thickness/thickness_scale",
+                         source=source, key="variables")
     _check_thickness(geometry, model, variables, source)
     return ContainerConfig(geometry, model, variables)
 
@@ -216,9 +238,45 @@ def _parse_model(raw, source: str) -> ContainerSpec:
         material=material,
         rim_bead=_parse_band(sec, "rim_bead"),
         base_band=_parse_band(sec, "base_band"),
+        thickness_profile=_parse_profile(sec),
     )
     sec.done()
+    if spec.thickness_profile is not None and (spec.rim_bead or spec.base_band):
+        raise sec.err("thickness_profile", "a thickness profile replaces the rim bead and base "
+                      "band: give their thicknesses as its end values")
     return spec
+
+
+def _parse_profile(sec: Section) -> ProfileSpec | None:
+    """[model.thickness_profile]: ``at`` (fractions of the meridian length from the base,
+    increasing, 0 first and 1 last) and ``values`` (m, positive), as many of each."""
+    if not sec.has("thickness_profile"):
+        sec.used.add("thickness_profile")
+        return None
+    p = sec.table("thickness_profile")
+    values = p.get("values", list, None)
+    if not values:
+        raise p.err("values", "missing: the control thicknesses (m) along the wall")
+    n = len(values)
+    values = p.numbers("values", n)
+    at = p.numbers("at", n, tuple(np.linspace(0.0, 1.0, n)) if n > 1 else (0.0,))
+    p.done()
+    if any(t <= 0 for t in values):
+        raise p.err("values", f"must be positive thicknesses (m), got {list(values)}")
+    if n > 1 and not (at[0] == 0.0 and at[-1] == 1.0 and np.all(np.diff(at) > 0)):
+        raise p.err("at", f"must increase from 0 (the base) to 1 (the rim), got {list(at)}")
+    return ProfileSpec(at=at, values=values)
+
+
+def _profile_rule(profile: ProfileSpec | None, index: str) -> VariableRule:
+    if profile is None:
+        return VariableRule(reason="thickness_profile.I needs a [model.thickness_profile] "
+                            "section")
+    if not (index.isdigit() and int(index) < len(profile.values)):
+        return VariableRule(reason=f"thickness_profile.{index}: the profile has control "
+                            f"values 0 to {len(profile.values) - 1}")
+    return VariableRule(default=profile.values[int(index)], positive=True, scaled=True,
+                        unit="m")
 
 
 def _parse_band(sec: Section, name: str) -> BandSpec | None:

@@ -29,6 +29,7 @@ from pathlib import Path
 import numpy as np
 
 from pdemesh.container import bands, resources
+from pdemesh.container import profile as thickness_profile
 from pdemesh.container.config import ContainerConfig, ContainerSpec, calculix_path
 from pdemesh.container.measures import Measures, measure
 from pdemesh.container.outputs import schema
@@ -148,10 +149,30 @@ class ContainerModel(Model):
             out[mask] = self.cfg.band_thickness(name, values)
         return out
 
+    def wall_thickness(self, d: Design, wall: SurfaceMesh) -> np.ndarray | float:
+        """Thickness (m) of each element of design d's wall mesh: uniform with the bands, or
+        the thickness profile at each element's meridian fraction."""
+        profile = self.spec.thickness_profile
+        if profile is None:
+            return self.element_thickness(d.values, wall.n_triangles)
+        return thickness_profile.element_thickness(profile, d.values, wall,
+                                                   self.meridian_fraction(d))
+
+    def meridian_fraction(self, d: Design) -> thickness_profile.MeridianFraction:
+        """s(u) of design d (the thickness profile's coordinate along the wall)."""
+        axis = 0.5 * (d.curves["p0"].centroid[:2] + d.curves["p1"].centroid[:2])
+        return thickness_profile.MeridianFraction(d.surface, axis)
+
     def _mass(self, m: Measures, d: Design, edges: dict) -> float:
         """Density x (wall thickness x (wall + base area) + the bands' extra thickness x their
         area), every area from the continuous surface (a band's between its ring and its
-        edge u, ``edges``), so the mass does not depend on the mesh."""
+        edge u, ``edges``), so the mass does not depend on the mesh; with a thickness profile
+        the integral of the profile over the wall plus the base disk at its base value."""
+        profile = self.spec.thickness_profile
+        if profile is not None:
+            return thickness_profile.profile_mass(profile, d.values, d.surface, m.base_area,
+                                                  self.meridian_fraction(d),
+                                                  self.spec.material.density)
         rho, t = self.spec.material.density, self.cfg.thickness(d.values)
         mass = rho * t * (m.wall_area + m.base_area)
         for name, (u0, u1) in bands.spans(edges).items():
@@ -258,7 +279,7 @@ class ContainerModel(Model):
             backend = backend or self.backend
             analysis = analysis or self.spec.analysis
             info["analysis"] = analysis
-            model = self.shell_model(wall, self.element_thickness(d.values, wall.n_triangles),
+            model = self.shell_model(wall, self.wall_thickness(d, wall),
                                      analysis)
             if self.spec.buckling_min is not None and with_buckling:
                 buckling = yield from self._buckle(model, backend, wall, info, x, base,
@@ -345,7 +366,7 @@ class ContainerModel(Model):
         """The shell model of design x on the study's mesh (the probes' base points)."""
         d = self.design(x)
         wall = self.wall_mesh(d)
-        return self.shell_model(wall, self.element_thickness(d.values, wall.n_triangles))
+        return self.shell_model(wall, self.wall_thickness(d, wall))
 
     def wall_mesh(self, d: Design, mesh: SurfaceMesh | None = None,
                   edges: dict | None = None) -> SurfaceMesh:

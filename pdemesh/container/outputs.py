@@ -27,7 +27,10 @@ def schema(spec: ContainerSpec) -> Schema:
         Output("volume_target", "volume target", "m^3", "ml", 1e6),
         Output("wall_area", "wall area", "m^2", "cm^2", 1e4),
         Output("base_area", "base area", "m^2", "cm^2", 1e4),
-        Output("thickness", "wall thickness", "m", "um", 1e6),
+        Output("thickness", "wall thickness" if spec.thickness_profile is None else
+               "thinnest wall thickness", "m", "um", 1e6,
+               description="" if spec.thickness_profile is None else
+               "the thickness profile's smallest value along the wall"),
         *(o for name, label in BANDS if getattr(spec, name) is not None for o in (
             Output(f"{name}_thickness", f"{label} thickness", "m", "um", 1e6),
             Output(f"{name}_width", f"{label} width along the wall", "m", "mm", 1e3,
