@@ -21,6 +21,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from pdemesh.container.forming import FormingSpec
 from pdemesh.container.profile import ProfileSpec
 from pdemesh.errors import InputError, InputWarning
 from pdemesh.geometry import GeometryConfig, MeshSpec, parse_geometry
@@ -89,6 +90,7 @@ class ContainerSpec:
     rim_bead: BandSpec | None = None
     base_band: BandSpec | None = None
     thickness_profile: ProfileSpec | None = None  # replaces the uniform wall thickness
+    forming: FormingSpec | None = None  # the wall as vacuum-formed from a sheet (replaces it)
 
 
 @dataclass(frozen=True)
@@ -118,6 +120,8 @@ class ContainerConfig:
         """The thinnest wall (m) any design of the study can have (what meshes resolve); with
         a thickness profile, its smallest control value or lower bound."""
         profile = self.model.thickness_profile
+        if self.model.forming is not None:
+            return self._thinnest_formed()
         if profile is not None:
             low = {v.name: v.lower for v in self.variables}
             return min(low.get(n, t) for n, t in zip(profile.names(), profile.values,
@@ -130,8 +134,27 @@ class ContainerConfig:
                 t = self.model.thickness * v.lower
         return t
 
+    def _thinnest_formed(self) -> float:
+        """The formed start design's thinnest wall at the gauge's lower bound (m)."""
+        from pdemesh.container import forming
+        from pdemesh.errors import GeometryError
+        from pdemesh.geometry import build_design
+
+        d = build_design(self.geometry, self.variables.values(self.variables.x0))
+        axis = 0.5 * (d.curves["p0"].centroid[:2] + d.curves["p1"].centroid[:2])
+        try:
+            _, ratio = forming.design_ratio(self.model.forming, d.surface, axis)
+        except GeometryError as exc:
+            raise InputError(f"the start design cannot be vacuum-formed: {exc}",
+                             source=self.source, key="model.forming") from None
+        low = {v.name: v.lower for v in self.variables}
+        return low.get("forming.gauge", self.model.forming.gauge) * float(ratio.min())
+
     def thickness(self, values: dict[str, float]) -> float:
-        """Wall thickness (m) of a design; with a thickness profile its thinnest point."""
+        """Wall thickness (m) of a design; with a thickness profile its thinnest point, with
+        a forming model the sheet gauge (the outputs add the formed wall's thinnest)."""
+        if self.model.forming is not None:
+            return self.model.forming.gauge_of(values)
         if self.model.thickness_profile is not None:
             from pdemesh.container.profile import thinnest
 
@@ -164,6 +187,11 @@ def parse(raw: dict, source: str, mtype: str = "container") -> ContainerConfig:
         band, _, field = name.partition(".")
         if band == "thickness_profile":
             return _profile_rule(model.thickness_profile, field)
+        if name == "forming.gauge":
+            if model.forming is None:
+                return VariableRule(reason="forming.gauge needs a [model.forming] section")
+            return VariableRule(default=model.forming.gauge, positive=True, scaled=True,
+                                unit="m")
         if band in BANDS and field == "thickness":
             spec = getattr(model, band)
             if spec is None:
@@ -173,7 +201,7 @@ def parse(raw: dict, source: str, mtype: str = "container") -> ContainerConfig:
         r = geometry.variable_rule(name)
         if r.reason and r.reason.startswith("unknown design variable"):  # the full list
             own = [*THICKNESS_VARIABLES, *(f"{b}.thickness" for b in BANDS),
-                   "thickness_profile.I"]
+                   "thickness_profile.I", "forming.gauge"]
             return VariableRule(reason=f"{r.reason}; or {', '.join(own)}")
         return r
 
@@ -181,9 +209,11 @@ def parse(raw: dict, source: str, mtype: str = "container") -> ContainerConfig:
     if set(THICKNESS_VARIABLES) <= set(variables.names):
         raise InputError("use either thickness or thickness_scale, not both", source=source,
                          key="variables")
-    if model.thickness_profile is not None and set(THICKNESS_VARIABLES) & set(variables.names):
-        raise InputError("a thickness profile replaces the uniform wall thickness: use the "
-                         "variables thickness_profile.I instead of thickness/thickness_scale",
+    replaced = model.thickness_profile is not None or model.forming is not None
+    if replaced and set(THICKNESS_VARIABLES) & set(variables.names):
+        raise InputError("a thickness profile or forming model replaces the uniform wall "
+                         "thickness: use thickness_profile.I or forming.gauge instead of "
+                         "thickness/thickness_scale",
                          source=source, key="variables")
     _check_thickness(geometry, model, variables, source)
     return ContainerConfig(geometry, model, variables)
@@ -239,11 +269,27 @@ def _parse_model(raw, source: str) -> ContainerSpec:
         rim_bead=_parse_band(sec, "rim_bead"),
         base_band=_parse_band(sec, "base_band"),
         thickness_profile=_parse_profile(sec),
+        forming=_parse_forming(sec),
     )
     sec.done()
-    if spec.thickness_profile is not None and (spec.rim_bead or spec.base_band):
-        raise sec.err("thickness_profile", "a thickness profile replaces the rim bead and base "
-                      "band: give their thicknesses as its end values")
+    for key in ("thickness_profile", "forming"):
+        if getattr(spec, key) is not None and (spec.rim_bead or spec.base_band):
+            raise sec.err(key, "a thickness profile or forming model replaces the rim bead "
+                          "and base band")
+    if spec.thickness_profile is not None and spec.forming is not None:
+        raise sec.err("forming", "give either a thickness profile or a forming model")
+    return spec
+
+
+def _parse_forming(sec: Section) -> FormingSpec | None:
+    """[model.forming]: ``gauge`` (m) and ``corner_radius`` (m, default 1 mm)."""
+    if not sec.has("forming"):
+        sec.used.add("forming")
+        return None
+    f = sec.table("forming")
+    spec = FormingSpec(gauge=f.finite("gauge", None, positive=True),
+                       corner_radius=f.finite("corner_radius", 1e-3, positive=True, hi=0.02))
+    f.done()
     return spec
 
 

@@ -28,7 +28,7 @@ from pathlib import Path
 
 import numpy as np
 
-from pdemesh.container import bands, resources
+from pdemesh.container import bands, forming, resources
 from pdemesh.container import profile as thickness_profile
 from pdemesh.container.config import ContainerConfig, ContainerSpec, calculix_path
 from pdemesh.container.measures import Measures, measure
@@ -153,6 +153,9 @@ class ContainerModel(Model):
         """Thickness (m) of each element of design d's wall mesh: uniform with the bands, or
         the thickness profile at each element's meridian fraction."""
         profile = self.spec.thickness_profile
+        if self.spec.forming is not None:
+            return forming.element_thickness(self.spec.forming, d.values, wall, d.surface,
+                                             bands.axis_of(d))
         if profile is None:
             return self.element_thickness(d.values, wall.n_triangles)
         return thickness_profile.element_thickness(profile, d.values, wall,
@@ -167,8 +170,13 @@ class ContainerModel(Model):
         """Density x (wall thickness x (wall + base area) + the bands' extra thickness x their
         area), every area from the continuous surface (a band's between its ring and its
         edge u, ``edges``), so the mass does not depend on the mesh; with a thickness profile
-        the integral of the profile over the wall plus the base disk at its base value."""
+        the integral of the profile over the wall plus the base disk at its base value; with
+        a forming model the sheet disk within the rim (gauge x its area), which the formed
+        wall and base conserve."""
         profile = self.spec.thickness_profile
+        if self.spec.forming is not None:  # the sheet within the rim: the model conserves it
+            return (self.spec.material.density * self.spec.forming.gauge_of(d.values)
+                    * abs(d.curves["p1"].projected_area()))
         if profile is not None:
             return thickness_profile.profile_mass(profile, d.values, d.surface, m.base_area,
                                                   self.meridian_fraction(d),
@@ -290,6 +298,8 @@ class ContainerModel(Model):
                 info["fe_iterations"], info["seconds_fe"] = 1, 0.0
             else:
                 result = self._solve(model, backend, info, analysis)
+            if self.spec.forming is not None:  # deflection against the thinnest formed wall
+                thick = info["formed_min_thickness"] = float(np.min(model.element_thickness()))
             info.update(self._stress_outputs(wall, result, thick))
         info["seconds"] = time.perf_counter() - t0 - paused[0]
         return ContainerAnalysis(info, d, wall, model, result, self.zones(wall), buckling)

@@ -15,6 +15,12 @@ from pdemesh.models.schema import Constraint, Output, Schema
 BANDS = (("rim_bead", "rim bead"), ("base_band", "base band"))
 
 
+def _thickness_label(spec: ContainerSpec) -> str:
+    if spec.forming is not None:
+        return "sheet gauge (vacuum forming)"
+    return "wall thickness" if spec.thickness_profile is None else "thinnest wall thickness"
+
+
 def schema(spec: ContainerSpec) -> Schema:
     """The schema of a container model with this [model] section."""
     measure = "max shear stress" if spec.stress_measure == "max_shear" else "von Mises stress"
@@ -27,14 +33,14 @@ def schema(spec: ContainerSpec) -> Schema:
         Output("volume_target", "volume target", "m^3", "ml", 1e6),
         Output("wall_area", "wall area", "m^2", "cm^2", 1e4),
         Output("base_area", "base area", "m^2", "cm^2", 1e4),
-        Output("thickness", "wall thickness" if spec.thickness_profile is None else
-               "thinnest wall thickness", "m", "um", 1e6,
-               description="" if spec.thickness_profile is None else
-               "the thickness profile's smallest value along the wall"),
+        Output("thickness", _thickness_label(spec), "m", "um", 1e6),
         *(o for name, label in BANDS if getattr(spec, name) is not None for o in (
             Output(f"{name}_thickness", f"{label} thickness", "m", "um", 1e6),
             Output(f"{name}_width", f"{label} width along the wall", "m", "mm", 1e3,
                    description="whole element rows of the study mesh, at the start design"))),
+        *((Output("formed_min_thickness", "thinnest formed wall", "m", "um", 1e6,
+                  description="the vacuum-formed wall's thinnest element (the sheet gauge is "
+                  "'thickness')"),) if spec.forming is not None else ()),
         Output("stress", f"{measure}{region}", **mpa,
                description="true maximum over the constrained elements"),
         Output("stress_ks", f"{measure}, KS bound", **mpa,
