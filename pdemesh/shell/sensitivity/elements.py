@@ -1,0 +1,222 @@
+"""Element-level derivatives of per-element functionals of the facet shell, all elements at once.
+
+One job: given global dof vectors (displacements, adjoints, modes) held fixed and functionals
+that map the element operators and those vectors to one number per element (e.g. the
+adjoint-weighted residual lambda_e^T K_e u_e), return each element's derivative with respect to
+its 9 corner coordinates and its thickness. A functional depends on the geometry in two ways:
+through the local corner coordinates p = (x1, x2, y2) of the element frame (node 0 at the
+origin, node 1 at (x1, 0); the membrane and bending operators are functions of p alone) and
+through the frame rotation R, which turns the fixed global vectors into element-frame ones.
+So dPhi/dX = dPhi/dp|_R dp/dX + dPhi/dR|_p dR/dX, each part by central differences: the
+operators are rebuilt 6 times (p +- h e_k), the frames 18 times (each coordinate +- h, with the
+operators kept); the step h = ``STEP`` x the element size sqrt(2 A) sits in the plateau between
+truncation (h^2) and round-off (eps |X| / h) errors (tests/test_sensitivity_elements.py). The
+thickness enters the section (t, t^2, t^3), the drilling penalty and the membrane forces
+polynomially and the stresses linearly: a 5-point stencil (exact to degree 4). Units SI;
+docs/theory.md, "Design sensitivities: the shell".
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from pdemesh.shell.model import ShellModel
+from pdemesh.shell.native.elements.bending import dkt
+from pdemesh.shell.native.elements.element import BENDING_LOCAL, MEMBRANE_LOCAL, MEMBRANES
+from pdemesh.shell.native.elements.frames import GAUSS_L, GAUSS_W, element_frames
+from pdemesh.shell.native.elements.geometric import shape_gradients
+from pdemesh.shell.native.material.plasticity import plane_stress_C
+from pdemesh.shell.native.material.section import layer_rule
+from pdemesh.shell.options import Section
+
+STEP = 3e-5  # relative element-level step: truncation ~STEP^2, round-off ~1e-16 |X| / (STEP L)
+THICKNESS_STEP = 1e-3  # relative thickness step of the 5-point stencil (exact to degree 4)
+
+
+@dataclass(frozen=True)
+class LocalOperators:
+    """Element-frame operators of all elements at local corner coordinates xy (m, 3, 2).
+
+    Bm (m, g, 3, 9) membrane strains from (u, v, rz) per corner; Bb (m, g, 3, 9) curvatures
+    from (w, rx, ry) per corner; drill (m, 9) and penalty the drilling mismatch row and factor
+    (None, 0 without); area (m,) (m^2); grad (m, 3, 2) the linear shape-function gradients.
+    """
+
+    Bm: np.ndarray
+    Bb: np.ndarray
+    drill: np.ndarray | None
+    penalty: float
+    area: np.ndarray
+    grad: np.ndarray
+
+
+def local_operators(xy: np.ndarray, area: np.ndarray, membrane: str, nu: float
+                    ) -> LocalOperators:
+    """The operators ``ShellElements`` builds, in the element frame (DKT bending)."""
+    mem = MEMBRANES[membrane](xy, area, GAUSS_L, nu=nu)
+    return LocalOperators(mem.B, dkt(xy, area, GAUSS_L), mem.drill, mem.penalty, area,
+                          shape_gradients(xy, area))
+
+
+@dataclass
+class Context:
+    """What a functional sees for one geometry and thickness: the operators, the element
+    vectors in the element frame (``local``, name -> (m, 18)) and in global components
+    (``glob``), the thickness t (m,), the elastic constants (C, G) and the section's
+    thickness rule (zr (nz,) point heights / t, s the sums of w, w z, w z^2 of the layers)."""
+
+    ops: LocalOperators
+    local: dict
+    glob: dict
+    t: np.ndarray
+    C: np.ndarray
+    G: float
+    zr: np.ndarray
+    s: tuple
+    _strains: dict = field(default_factory=dict)
+
+    def strains(self, name: str) -> tuple[np.ndarray, np.ndarray]:
+        """(membrane strains, curvatures) (m, g, 3) of element vector ``name``."""
+        if name not in self._strains:
+            v = self.local[name].reshape(-1, 3, 6)
+            m = len(v)
+            em = np.einsum("mgij,mj->mgi", self.ops.Bm, v[:, :, MEMBRANE_LOCAL].reshape(m, 9))
+            kb = np.einsum("mgij,mj->mgi", self.ops.Bb, v[:, :, BENDING_LOCAL].reshape(m, 9))
+            self._strains[name] = (em, kb)
+        return self._strains[name]
+
+    def stiffness_form(self, a: str, b: str) -> np.ndarray:
+        """a_e^T K_e b_e (m,) for the linear elastic element stiffness K_e."""
+        (ea, ka), (eb, kb) = self.strains(a), self.strains(b)
+        t, C = self.t, self.C
+        s0, s1, s2 = (self.s[k] * t ** (k + 1) for k in range(3))
+        Ceb, Ckb = eb @ C.T, kb @ C.T
+        w = GAUSS_W[None, :] * self.ops.area[:, None]
+        dens = (s0[:, None] * np.einsum("mgi,mgi->mg", ea, Ceb)
+                + s1[:, None] * (np.einsum("mgi,mgi->mg", ea, Ckb)
+                                 + np.einsum("mgi,mgi->mg", ka, Ceb))
+                + s2[:, None] * np.einsum("mgi,mgi->mg", ka, Ckb))
+        out = np.einsum("mg,mg->m", w, dens)
+        if self.ops.drill is not None:
+            m = len(t)
+            da = np.einsum("mj,mj->m", self.ops.drill,
+                           self.local[a].reshape(m, 3, 6)[:, :, MEMBRANE_LOCAL].reshape(m, 9))
+            db = np.einsum("mj,mj->m", self.ops.drill,
+                           self.local[b].reshape(m, 3, 6)[:, :, MEMBRANE_LOCAL].reshape(m, 9))
+            out += self.ops.penalty * self.G * t * self.ops.area * da * db
+        return out
+
+    def membrane_force(self, name: str) -> np.ndarray:
+        """Element-mean linear elastic membrane forces (m, 3) t C mean(eps_m) (N/m)."""
+        return self.t[:, None] * (self.strains(name)[0].mean(axis=1) @ self.C.T)
+
+    def geometric_form(self, N: np.ndarray, name: str) -> np.ndarray:
+        """phi_e^T K_g,e(N) phi_e (m,) of element vector ``name``: A sum_c g_c^T N g_c, g_c the
+        gradient of translation component c (rotation invariant: global components)."""
+        return self.ops.area * np.einsum("mi,mi->m", N, corner_quadratic(
+            self.ops.grad, self.glob[name]))
+
+
+def corner_quadratic(grad: np.ndarray, ve: np.ndarray) -> np.ndarray:
+    """(m, 3) (sum_c gx^2, sum_c gy^2, 2 sum_c gx gy) of the translations of ve (m, 18): the
+    coefficients of (Nxx, Nyy, Nxy) in the geometric form per unit area."""
+    T = ve.reshape(-1, 3, 6)[:, :, :3]  # (m, corner, component)
+    g = np.einsum("mai,mac->mci", grad, T)  # (m, component, 2)
+    return np.stack([np.sum(g[..., 0] ** 2, 1), np.sum(g[..., 1] ** 2, 1),
+                     2 * np.sum(g[..., 0] * g[..., 1], 1)], 1)
+
+
+def section_rule(section: Section) -> tuple[np.ndarray, tuple]:
+    """(zr, (sum w, sum w z, sum w z^2)) of the layered section (points include the faces)."""
+    zr, wr = layer_rule(section.layers, section.thickness_rule)
+    return np.concatenate([zr, [-0.5, 0.5]]), (wr.sum(), (wr * zr).sum(), (wr * zr**2).sum())
+
+
+Functional = Callable[[Context], np.ndarray]
+
+
+@dataclass(frozen=True)
+class ElementDerivatives:
+    """Per-element values (k, m), derivatives by corner coordinates (k, m, 3, 3) (corner,
+    component) and by thickness (k, m) of k functionals."""
+
+    values: np.ndarray
+    coordinates: np.ndarray
+    thickness: np.ndarray
+
+    def node_gradient(self, i: int, triangles: np.ndarray, n_nodes: int) -> np.ndarray:
+        """The element coordinate derivatives of functional i summed to the nodes (n, 3)."""
+        out = np.zeros((n_nodes, 3))
+        np.add.at(out, triangles.reshape(-1), self.coordinates[i].reshape(-1, 3))
+        return out
+
+
+def _rotate(R: np.ndarray, ve: np.ndarray) -> np.ndarray:
+    m = len(ve)
+    return np.einsum("mij,mkj->mki", R, ve.reshape(m, 6, 3)).reshape(m, 18)
+
+
+def _params(xy: np.ndarray) -> np.ndarray:
+    return np.stack([xy[:, 1, 0], xy[:, 2, 0], xy[:, 2, 1]])
+
+
+def _xy(p: np.ndarray) -> np.ndarray:
+    xy = np.zeros((p.shape[1], 3, 2))
+    xy[:, 1, 0], xy[:, 2, 0], xy[:, 2, 1] = p
+    return xy
+
+
+def element_derivatives(model: ShellModel, section: Section, vectors: dict,
+                        functionals: list[Functional], step: float = STEP
+                        ) -> ElementDerivatives:
+    """Values and element derivatives of ``functionals`` with the global vectors ``vectors``
+    (name -> (ndof,)) held fixed; ``section``: its membrane and thickness rule (DKT bending)."""
+    if section.bending != "dkt":
+        raise ValueError("shell sensitivities: DKT bending only (the DKMT shear depends on t)")
+    mat = model.material
+    tri, m = model.triangles, model.n_elements
+    Xe = model.nodes[tri]  # (m, corner, component)
+    flat = np.arange(3 * m).reshape(m, 3)
+    R0, xy0, area0 = element_frames(Xe.reshape(-1, 3), flat)
+    dofs = (6 * tri[:, :, None] + np.arange(6)).reshape(m, 18)
+    glob = {k: np.asarray(v, float)[dofs] for k, v in vectors.items()}
+    zr, sums = section_rule(section)
+    C, G = plane_stress_C(mat.E, mat.nu), mat.E / (2 * (1 + mat.nu))
+    t0 = model.element_thickness()
+
+    def evaluate(ops, R, t):
+        ctx = Context(ops, {k: _rotate(R, v) for k, v in glob.items()}, glob, t, C, G, zr, sums)
+        return np.stack([f(ctx) for f in functionals])
+
+    ops0 = local_operators(xy0, area0, section.membrane, mat.nu)
+    values = evaluate(ops0, R0, t0)
+    h = step * np.sqrt(2 * area0)  # (m,) the element's step
+    p0 = _params(xy0)
+    dp = []  # dPhi/dp_k at fixed R
+    for k in range(3):
+        f = []
+        for sign in (1.0, -1.0):
+            p = p0.copy()
+            p[k] += sign * h
+            f.append(evaluate(local_operators(_xy(p), 0.5 * p[0] * p[2], section.membrane,
+                                              mat.nu), R0, t0))
+        dp.append((f[0] - f[1]) / (2 * h))
+    coords = np.zeros((len(functionals), m, 3, 3))
+    for a in range(3):
+        for c in range(3):
+            f, p = [], []
+            for sign in (1.0, -1.0):
+                X = Xe.copy()
+                X[:, a, c] += sign * h
+                R, xy, _ = element_frames(X.reshape(-1, 3), flat)
+                f.append(evaluate(ops0, R, t0))
+                p.append(_params(xy))
+            dpdx = (p[0] - p[1]) / (2 * h)
+            coords[:, :, a, c] = (f[0] - f[1]) / (2 * h) + sum(dp[k] * dpdx[k] for k in range(3))
+    ht = THICKNESS_STEP * t0
+    ft = {j: evaluate(ops0, R0, t0 + j * ht) for j in (-2, -1, 1, 2)}
+    dt = (8 * (ft[1] - ft[-1]) - (ft[2] - ft[-2])) / (12 * ht)
+    return ElementDerivatives(values, coords, dt)
