@@ -19,7 +19,8 @@ docs/theory.md, "Design sensitivities: the shell".
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -52,6 +53,18 @@ class LocalOperators:
     area: np.ndarray
     grad: np.ndarray
 
+    @cached_property
+    def transposed(self) -> tuple[np.ndarray, np.ndarray]:
+        """Bm and Bb as (m, 9, 3 g) (contiguous), the right factor of the batched strains."""
+        m = len(self.Bm)
+        return tuple(np.ascontiguousarray(B.reshape(m, -1, 9).transpose(0, 2, 1))
+                     for B in (self.Bm, self.Bb))
+
+    @cached_property
+    def corner_cache(self) -> dict:
+        """name -> :func:`corner_quadratic` of a global vector (the same for every R)."""
+        return {}
+
 
 def local_operators(xy: np.ndarray, area: np.ndarray, membrane: str, nu: float
                     ) -> LocalOperators:
@@ -61,52 +74,59 @@ def local_operators(xy: np.ndarray, area: np.ndarray, membrane: str, nu: float
                           shape_gradients(xy, area))
 
 
-@dataclass
 class Context:
     """What a functional sees for one geometry and thickness: the operators, the element
-    vectors in the element frame (``local``, name -> (m, 18)) and in global components
-    (``glob``), the thickness t (m,), the elastic constants (C, G) and the section's
-    thickness rule (zr (nz,) point heights / t, s the sums of w, w z, w z^2 of the layers)."""
+    vectors in global components (``glob``, name -> (m, 18)) and, stacked, in the element
+    frame rotated by R (m, 3, 3), the thickness t (m,), the elastic constants (C, G) and the
+    section's thickness rule (zr (nz,) point heights / t, s the sums of w, w z, w z^2 of the
+    layers). The strains of every vector come from one batched product per operator."""
 
-    ops: LocalOperators
-    local: dict
-    glob: dict
-    t: np.ndarray
-    C: np.ndarray
-    G: float
-    zr: np.ndarray
-    s: tuple
-    _strains: dict = field(default_factory=dict)
+    def __init__(self, ops: LocalOperators, glob: dict, stacked: np.ndarray, R: np.ndarray,
+                 t: np.ndarray, material: tuple, zr: np.ndarray, s: tuple):
+        self.ops, self.glob, self.t, self.zr, self.s = ops, glob, t, zr, s
+        self.C, self.G = material
+        self.index = {k: i for i, k in enumerate(glob)}
+        m, k = stacked.shape[:2]
+        # local = R v per 3-block: as rows, v^T R^T
+        self.local = (stacked.reshape(m, 6 * k, 3) @ R.transpose(0, 2, 1)).reshape(m, k, 3, 6)
+        self._em = self._kb = self._Cem = self._Ckb = None
+
+    def _all(self):
+        """Strains, curvatures and C times each, (m, k, g, 3) for the k vectors."""
+        if self._em is None:
+            m, k = self.local.shape[:2]
+            g = self.ops.Bm.shape[1]
+            vm = self.local[..., MEMBRANE_LOCAL].reshape(m, k, 9)
+            vb = self.local[..., BENDING_LOCAL].reshape(m, k, 9)
+            BmT, BbT = self.ops.transposed
+            self._em = (vm @ BmT).reshape(m, k, g, 3)
+            self._kb = (vb @ BbT).reshape(m, k, g, 3)
+            self._Cem = (self._em.reshape(-1, 3) @ self.C.T).reshape(self._em.shape)
+            self._Ckb = (self._kb.reshape(-1, 3) @ self.C.T).reshape(self._kb.shape)
+        return self._em, self._kb, self._Cem, self._Ckb
 
     def strains(self, name: str) -> tuple[np.ndarray, np.ndarray]:
         """(membrane strains, curvatures) (m, g, 3) of element vector ``name``."""
-        if name not in self._strains:
-            v = self.local[name].reshape(-1, 3, 6)
-            m = len(v)
-            em = np.einsum("mgij,mj->mgi", self.ops.Bm, v[:, :, MEMBRANE_LOCAL].reshape(m, 9))
-            kb = np.einsum("mgij,mj->mgi", self.ops.Bb, v[:, :, BENDING_LOCAL].reshape(m, 9))
-            self._strains[name] = (em, kb)
-        return self._strains[name]
+        em, kb, _, _ = self._all()
+        j = self.index[name]
+        return em[:, j], kb[:, j]
 
     def stiffness_form(self, a: str, b: str) -> np.ndarray:
         """a_e^T K_e b_e (m,) for the linear elastic element stiffness K_e."""
-        (ea, ka), (eb, kb) = self.strains(a), self.strains(b)
-        t, C = self.t, self.C
-        s0, s1, s2 = (self.s[k] * t ** (k + 1) for k in range(3))
-        Ceb, Ckb = eb @ C.T, kb @ C.T
-        w = GAUSS_W[None, :] * self.ops.area[:, None]
-        dens = (s0[:, None] * np.einsum("mgi,mgi->mg", ea, Ceb)
-                + s1[:, None] * (np.einsum("mgi,mgi->mg", ea, Ckb)
-                                 + np.einsum("mgi,mgi->mg", ka, Ceb))
-                + s2[:, None] * np.einsum("mgi,mgi->mg", ka, Ckb))
-        out = np.einsum("mg,mg->m", w, dens)
+        em, kb, Cem, Ckb = self._all()
+        i, j = self.index[a], self.index[b]
+        t, m = self.t, len(self.t)
+        s0, s1, s2 = (self.s[n] * t ** (n + 1) for n in range(3))
+        w = np.repeat(GAUSS_W, 3)  # the in-plane rule over (g, component)
+        ea, ka, Ceb, Ckbb = em[:, i], kb[:, i], Cem[:, j], Ckb[:, j]
+        out = s0 * ((ea * Ceb).reshape(m, -1) @ w) + s2 * ((ka * Ckbb).reshape(m, -1) @ w)
+        if self.s[1] != 0.0:
+            out += s1 * ((ea * Ckbb + ka * Ceb).reshape(m, -1) @ w)
+        out *= self.ops.area
         if self.ops.drill is not None:
-            m = len(t)
-            da = np.einsum("mj,mj->m", self.ops.drill,
-                           self.local[a].reshape(m, 3, 6)[:, :, MEMBRANE_LOCAL].reshape(m, 9))
-            db = np.einsum("mj,mj->m", self.ops.drill,
-                           self.local[b].reshape(m, 3, 6)[:, :, MEMBRANE_LOCAL].reshape(m, 9))
-            out += self.ops.penalty * self.G * t * self.ops.area * da * db
+            dr = self.local[:, [i, j]][..., MEMBRANE_LOCAL].reshape(m, 2, 9)
+            d = np.einsum("mj,mkj->mk", self.ops.drill, dr)
+            out += self.ops.penalty * self.G * t * self.ops.area * d[:, 0] * d[:, 1]
         return out
 
     def membrane_force(self, name: str) -> np.ndarray:
@@ -116,8 +136,18 @@ class Context:
     def geometric_form(self, N: np.ndarray, name: str) -> np.ndarray:
         """phi_e^T K_g,e(N) phi_e (m,) of element vector ``name``: A sum_c g_c^T N g_c, g_c the
         gradient of translation component c (rotation invariant: global components)."""
-        return self.ops.area * np.einsum("mi,mi->m", N, corner_quadratic(
-            self.ops.grad, self.glob[name]))
+        cache = self.ops.corner_cache
+        if name not in cache:
+            cache[name] = corner_quadratic(self.ops.grad, self.glob[name])
+        return self.ops.area * np.einsum("mi,mi->m", N, cache[name])
+
+    def with_thickness(self, t: np.ndarray) -> Context:
+        """The same geometry and vectors at thickness t (the strains are kept)."""
+        other = object.__new__(Context)
+        other.__dict__.update(self.__dict__)
+        other.t = t
+        self._all()
+        return other
 
 
 def corner_quadratic(grad: np.ndarray, ve: np.ndarray) -> np.ndarray:
@@ -154,11 +184,6 @@ class ElementDerivatives:
         return out
 
 
-def _rotate(R: np.ndarray, ve: np.ndarray) -> np.ndarray:
-    m = len(ve)
-    return np.einsum("mij,mkj->mki", R, ve.reshape(m, 6, 3)).reshape(m, 18)
-
-
 def _params(xy: np.ndarray) -> np.ndarray:
     return np.stack([xy[:, 1, 0], xy[:, 2, 0], xy[:, 2, 1]])
 
@@ -183,12 +208,13 @@ def element_derivatives(model: ShellModel, section: Section, vectors: dict,
     R0, xy0, area0 = element_frames(Xe.reshape(-1, 3), flat)
     dofs = (6 * tri[:, :, None] + np.arange(6)).reshape(m, 18)
     glob = {k: np.asarray(v, float)[dofs] for k, v in vectors.items()}
+    stacked = np.stack(list(glob.values()), axis=1)  # (m, k, 18)
     zr, sums = section_rule(section)
     C, G = plane_stress_C(mat.E, mat.nu), mat.E / (2 * (1 + mat.nu))
     t0 = model.element_thickness()
 
     def evaluate(ops, R, t):
-        ctx = Context(ops, {k: _rotate(R, v) for k, v in glob.items()}, glob, t, C, G, zr, sums)
+        ctx = Context(ops, glob, stacked, R, t, (C, G), zr, sums)
         return np.stack([f(ctx) for f in functionals])
 
     ops0 = local_operators(xy0, area0, section.membrane, mat.nu)
@@ -217,6 +243,8 @@ def element_derivatives(model: ShellModel, section: Section, vectors: dict,
             dpdx = (p[0] - p[1]) / (2 * h)
             coords[:, :, a, c] = (f[0] - f[1]) / (2 * h) + sum(dp[k] * dpdx[k] for k in range(3))
     ht = THICKNESS_STEP * t0
-    ft = {j: evaluate(ops0, R0, t0 + j * ht) for j in (-2, -1, 1, 2)}
+    base = Context(ops0, glob, stacked, R0, t0, (C, G), zr, sums)
+    ft = {j: np.stack([f(base.with_thickness(t0 + j * ht)) for f in functionals])
+          for j in (-2, -1, 1, 2)}
     dt = (8 * (ft[1] - ft[-1]) - (ft[2] - ft[-2])) / (12 * ht)
     return ElementDerivatives(values, coords, dt)
