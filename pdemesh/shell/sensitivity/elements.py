@@ -77,19 +77,21 @@ def local_operators(xy: np.ndarray, area: np.ndarray, membrane: str, nu: float
 class Context:
     """What a functional sees for one geometry and thickness: the operators, the element
     vectors in global components (``glob``, name -> (m, 18)) and, stacked, in the element
-    frame rotated by R (m, 3, 3), the thickness t (m,), the elastic constants (C, G) and the
-    section's thickness rule (zr (nz,) point heights / t, s the sums of w, w z, w z^2 of the
-    layers). The strains of every vector come from one batched product per operator."""
+    frame (``local`` (m, k, 3 corners, 6 dofs)), the thickness t (m,), the elastic constants
+    (C, G) and the section's thickness rule (zr (nz,) point heights / t, s the sums of w, w z,
+    w z^2 of the layers). The strains of every vector come from one batched product per
+    operator."""
 
-    def __init__(self, ops: LocalOperators, glob: dict, stacked: np.ndarray, R: np.ndarray,
-                 t: np.ndarray, material: tuple, zr: np.ndarray, s: tuple):
-        self.ops, self.glob, self.t, self.zr, self.s = ops, glob, t, zr, s
+    def __init__(self, ops: LocalOperators, glob: dict, local: np.ndarray, t: np.ndarray,
+                 material: tuple, zr: np.ndarray, s: tuple):
+        self.ops, self.glob, self.local, self.t, self.zr, self.s = ops, glob, local, t, zr, s
         self.C, self.G = material
         self.index = {k: i for i, k in enumerate(glob)}
-        m, k = stacked.shape[:2]
-        # local = R v per 3-block: as rows, v^T R^T
-        self.local = (stacked.reshape(m, 6 * k, 3) @ R.transpose(0, 2, 1)).reshape(m, k, 3, 6)
         self._em = self._kb = self._Cem = self._Ckb = None
+
+    def with_local(self, local: np.ndarray) -> Context:
+        """The same operators and thickness with other element-frame vectors (m, k, 3, 6)."""
+        return Context(self.ops, self.glob, local, self.t, (self.C, self.G), self.zr, self.s)
 
     def _all(self):
         """Strains, curvatures and C times each, (m, k, g, 3) for the k vectors."""
@@ -141,6 +143,17 @@ class Context:
             cache[name] = corner_quadratic(self.ops.grad, self.glob[name])
         return self.ops.area * np.einsum("mi,mi->m", N, cache[name])
 
+    def shifted(self, direction: Context, h: np.ndarray) -> Context:
+        """The context with element vectors local + h direction.local (h (m,)): the strains
+        are linear in them, so they come as the same combination, without a product."""
+        other = object.__new__(Context)
+        other.__dict__.update(self.__dict__)
+        hb = h[:, None, None, None]
+        other.local = self.local + hb * direction.local
+        other._em, other._kb, other._Cem, other._Ckb = (
+            a + hb * b for a, b in zip(self._all(), direction._all(), strict=True))
+        return other
+
     def with_thickness(self, t: np.ndarray) -> Context:
         """The same geometry and vectors at thickness t (the strains are kept)."""
         other = object.__new__(Context)
@@ -184,6 +197,25 @@ class ElementDerivatives:
         return out
 
 
+def to_local(stacked: np.ndarray, R: np.ndarray) -> np.ndarray:
+    """Element vectors (m, k, 18) in global components to the frames R: (m, k, 3, 6)."""
+    m, k = stacked.shape[:2]
+    # R v per 3-block: as rows, v^T R^T
+    return (stacked.reshape(m, 6 * k, 3) @ R.transpose(0, 2, 1)).reshape(m, k, 3, 6)
+
+
+def spin(local: np.ndarray, axis: int) -> np.ndarray:
+    """e_axis x v for every 3-block v (translations, rotations) of local (m, k, 3, 6): the
+    change of the element-frame components per unit omega_axis when R changes by W R, W v =
+    omega x v."""
+    out = np.zeros_like(local)
+    i, j = (axis + 1) % 3, (axis + 2) % 3
+    for b in (0, 3):
+        out[..., b + j] = local[..., b + i]
+        out[..., b + i] = -local[..., b + j]
+    return out
+
+
 def _params(xy: np.ndarray) -> np.ndarray:
     return np.stack([xy[:, 1, 0], xy[:, 2, 0], xy[:, 2, 1]])
 
@@ -213,12 +245,15 @@ def element_derivatives(model: ShellModel, section: Section, vectors: dict,
     C, G = plane_stress_C(mat.E, mat.nu), mat.E / (2 * (1 + mat.nu))
     t0 = model.element_thickness()
 
-    def evaluate(ops, R, t):
-        ctx = Context(ops, glob, stacked, R, t, (C, G), zr, sums)
+    def context(ops, R):
+        return Context(ops, glob, to_local(stacked, R), t0, (C, G), zr, sums)
+
+    def evaluate(ctx):
         return np.stack([f(ctx) for f in functionals])
 
     ops0 = local_operators(xy0, area0, section.membrane, mat.nu)
-    values = evaluate(ops0, R0, t0)
+    base = context(ops0, R0)
+    values = evaluate(base)
     h = step * np.sqrt(2 * area0)  # (m,) the element's step
     p0 = _params(xy0)
     dp = []  # dPhi/dp_k at fixed R
@@ -227,24 +262,32 @@ def element_derivatives(model: ShellModel, section: Section, vectors: dict,
         for sign in (1.0, -1.0):
             p = p0.copy()
             p[k] += sign * h
-            f.append(evaluate(local_operators(_xy(p), 0.5 * p[0] * p[2], section.membrane,
-                                              mat.nu), R0, t0))
+            f.append(evaluate(context(local_operators(_xy(p), 0.5 * p[0] * p[2],
+                                                      section.membrane, mat.nu), R0)))
         dp.append((f[0] - f[1]) / (2 * h))
+    # the frame's part: R changes by dR = W R0, W skew (omega), so the element-frame vectors
+    # change by omega x v; dPhi/domega_k by central differences along e_k x v (angle ``step``)
+    theta = np.full(m, step)
+    dw = []
+    for k in range(3):
+        turn = base.with_local(spin(base.local, k))
+        f = [evaluate(base.shifted(turn, sign * theta)) for sign in (1.0, -1.0)]
+        dw.append((f[0] - f[1]) / (2 * step))
     coords = np.zeros((len(functionals), m, 3, 3))
     for a in range(3):
         for c in range(3):
-            f, p = [], []
+            R, p = [], []
             for sign in (1.0, -1.0):
                 X = Xe.copy()
                 X[:, a, c] += sign * h
-                R, xy, _ = element_frames(X.reshape(-1, 3), flat)
-                f.append(evaluate(ops0, R, t0))
+                Ri, xy, _ = element_frames(X.reshape(-1, 3), flat)
+                R.append(Ri)
                 p.append(_params(xy))
+            W = ((R[0] - R[1]) / (2 * h[:, None, None])) @ R0.transpose(0, 2, 1)
+            omega = (W[:, 2, 1], W[:, 0, 2], W[:, 1, 0])
             dpdx = (p[0] - p[1]) / (2 * h)
-            coords[:, :, a, c] = (f[0] - f[1]) / (2 * h) + sum(dp[k] * dpdx[k] for k in range(3))
+            coords[:, :, a, c] = sum(dp[k] * dpdx[k] + dw[k] * omega[k] for k in range(3))
     ht = THICKNESS_STEP * t0
-    base = Context(ops0, glob, stacked, R0, t0, (C, G), zr, sums)
-    ft = {j: np.stack([f(base.with_thickness(t0 + j * ht)) for f in functionals])
-          for j in (-2, -1, 1, 2)}
+    ft = {j: evaluate(base.with_thickness(t0 + j * ht)) for j in (-2, -1, 1, 2)}
     dt = (8 * (ft[1] - ft[-1]) - (ft[2] - ft[-2])) / (12 * ht)
     return ElementDerivatives(values, coords, dt)
