@@ -5,15 +5,17 @@ that map the element operators and those vectors to one number per element (e.g.
 adjoint-weighted residual lambda_e^T K_e u_e), return each element's derivative with respect to
 its 9 corner coordinates and its thickness. A functional depends on the geometry in two ways:
 through the local corner coordinates p = (x1, x2, y2) of the element frame (node 0 at the
-origin, node 1 at (x1, 0); the membrane and bending operators are functions of p alone) and
-through the frame rotation R, which turns the fixed global vectors into element-frame ones.
-So dPhi/dX = dPhi/dp|_R dp/dX + dPhi/dR|_p dR/dX, each part by central differences: the
-operators are rebuilt 6 times (p +- h e_k), the frames 18 times (each coordinate +- h, with the
-operators kept); the step h = ``STEP`` x the element size sqrt(2 A) sits in the plateau between
-truncation (h^2) and round-off (eps |X| / h) errors (tests/test_sensitivity_elements.py). The
-thickness enters the section (t, t^2, t^3), the drilling penalty and the membrane forces
-polynomially and the stresses linearly: a 5-point stencil (exact to degree 4). Units SI;
-docs/theory.md, "Design sensitivities: the shell".
+origin, node 1 at (x1, 0); the membrane and DKT operators are functions of p alone) and through
+the frame R, which turns the fixed global vectors into element-frame ones. R changes by
+dR = W R, W skew with axial vector omega, so the element-frame vectors change by omega x v:
+dPhi/dX = dPhi/dp dp/dX + dPhi/domega omega(X). dPhi/dp by central differences with the
+operators rebuilt 6 times (p +- h e_k, h = ``STEP`` x the element size sqrt(2 A)), dPhi/domega
+by central differences along e_k x v (angle ``STEP``, no rebuild), dp/dX and omega(X) from the
+frames at X +- h. The steps sit in the plateau between truncation (h^2) and round-off
+(eps |X| / h) errors (tests/test_sensitivity_elements.py). The thickness enters the section
+(t, t^2, t^3), the drilling penalty and the membrane forces polynomially and the stresses
+linearly: a 5-point stencil (exact to degree 4). Units SI; docs/theory.md, "Design
+sensitivities: the shell".
 """
 
 from __future__ import annotations
