@@ -32,9 +32,11 @@ STEPS = {("stress_ks", "nodes"): (1e-8, 3e-9), ("stress_ks", "thickness"): (1e-8
 TOL = 1e-5  # the acceptance bound of issue 26 where the FD has converged
 
 
-def container(measure="max_shear", n=400):
+def container(measure="max_shear", n=400, sweeps=None):
     raw = copy.deepcopy(RAW)
     raw["mesh"].update({"n_triangles": n})
+    if sweeps is not None:
+        raw["mesh"]["sweeps"] = sweeps
     raw["model"].update({"membrane": "opt", "thickness": 2e-4, "buckling_min": 3.0,
                          "buckling_modes": 4, "buckling_rho": 100.0, "rim_zone": 0.1,
                          "stress_measure": measure, "ks_rho": 200.0,
@@ -121,6 +123,30 @@ def test_von_mises_stress_gradient():
     fd = [central(cm, a, "stress_ks", d, h, "nodes") for h in STEPS["stress_ks", "nodes"]]
     assert fd[0] == pytest.approx(fd[1], rel=TOL)
     assert np.sum(g.nodes * d) == pytest.approx(fd[0], rel=TOL)
+
+
+def test_exactly_repeated_factors(monkeypatch):
+    """The unsmoothed lattice is cyclically symmetric: its factors come in pairs equal to
+    1e-13. Along random node and thickness directions (which split the pairs) the gradient
+    with the pair's weights averaged matches the central FD of F (measured 4e-7 and 3e-8);
+    the per-mode weights on the eigensolver's arbitrary basis of the pair do not (measured 3 %
+    and 9e-4 off)."""
+    cm = container(sweeps=0)
+    a = cm.analyse(cm.x0)
+    lam = a.buckling.load_factors
+    assert (lam[1] - lam[0]) / lam[0] < 1e-10
+    name = "buckling_factor_ks"
+    g = shell_gradients(cm, a, [name])[name]
+    steps = {"nodes": (1e-6, 1e-7), "thickness": (1e-5, 1e-6)}  # F is smooth on average here
+    for kind, d in directions(a).items():
+        fd = [central(cm, a, name, d, h, kind) for h in steps[kind]]
+        assert fd[0] == pytest.approx(fd[1], rel=TOL)
+        assert np.sum(getattr(g, kind) * d) == pytest.approx(fd[0], rel=TOL)
+    average = buckling.cluster_average
+    monkeypatch.setattr(buckling, "cluster_average", lambda lam, c: average(lam, c, 0.0))
+    per_mode = shell_gradients(cm, a, [name])[name]
+    d = directions(a)["nodes"]
+    assert abs(np.sum(per_mode.nodes * d) / np.sum(g.nodes * d) - 1) > 100 * TOL
 
 
 def relative_error(cm, a, name, kind, g):
