@@ -67,6 +67,8 @@ def shell_gradients(model, analysis, names) -> dict[str, ShellGradient]:
                                      u_el <= 1.0 - spec.rim_zone)
         else:
             b = analysis.buckling
+            if b is None:
+                raise ValueError("shell_gradients: the analysis has no buckling result")
             outputs[name] = BucklingKS(b.load_factors, b.modes, spec.buckling_rho)
     return _shell_gradients(analysis.shell_model, outputs, section=_section(model, analysis),
                             u=analysis.shell_result.displacement, load=rim_load(model, wall))
