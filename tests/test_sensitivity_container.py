@@ -32,12 +32,12 @@ STEPS = {("stress_ks", "nodes"): (1e-8, 3e-9), ("stress_ks", "thickness"): (1e-8
 TOL = 1e-5  # the acceptance bound of issue 26 where the FD has converged
 
 
-def container(measure="max_shear", n=400, sweeps=None):
+def container(measure="max_shear", n=400, sweeps=None, membrane="opt"):
     raw = copy.deepcopy(RAW)
     raw["mesh"].update({"n_triangles": n})
     if sweeps is not None:
         raw["mesh"]["sweeps"] = sweeps
-    raw["model"].update({"membrane": "opt", "thickness": 2e-4, "buckling_min": 3.0,
+    raw["model"].update({"membrane": membrane, "thickness": 2e-4, "buckling_min": 3.0,
                          "buckling_modes": 4, "buckling_rho": 100.0, "rim_zone": 0.1,
                          "stress_measure": measure, "ks_rho": 200.0,
                          "rim_bead": {"width": 8e-3, "thickness": 4e-4}})
@@ -114,15 +114,17 @@ def test_gradient_matches_converged_central_differences(cup, name, kind):
     assert exact == pytest.approx(fd[0], rel=TOL)
 
 
-def test_von_mises_stress_gradient():
-    """The von Mises measure: the same check along one node direction."""
-    cm = container("von_mises", n=300)
+def test_von_mises_and_allman():
+    """The von Mises measure and Allman's membrane (with its drilling penalty): the same
+    check along one node direction, both outputs."""
+    cm = container("von_mises", n=300, membrane="allman")
     a = cm.analyse(cm.x0)
-    g = shell_gradients(cm, a, ["stress_ks"])["stress_ks"]
+    g = shell_gradients(cm, a, NAMES)
     d = directions(a, seed=3)["nodes"]
-    fd = [central(cm, a, "stress_ks", d, h, "nodes") for h in STEPS["stress_ks", "nodes"]]
-    assert fd[0] == pytest.approx(fd[1], rel=TOL)
-    assert np.sum(g.nodes * d) == pytest.approx(fd[0], rel=TOL)
+    for name in NAMES:
+        fd = [central(cm, a, name, d, h, "nodes") for h in STEPS[name, "nodes"]]
+        assert fd[0] == pytest.approx(fd[1], rel=TOL)
+        assert np.sum(g[name].nodes * d) == pytest.approx(fd[0], rel=TOL)
 
 
 def test_exactly_repeated_factors(monkeypatch):
