@@ -11,6 +11,7 @@ thickness, the explicit and residual parts as per-element functionals differenti
 from __future__ import annotations
 
 import numpy as np
+from threadpoolctl import threadpool_limits
 
 from pdemesh.shell.model import ShellModel
 from pdemesh.shell.native.algebra.spares import release
@@ -35,7 +36,13 @@ def shell_gradients(model: ShellModel, outputs: dict, *, section: Section | None
     """{name: ShellGradient} of ``outputs`` (name -> StressKS | BucklingKS) of a linear
     elastic model. ``section``: the one the state was computed with (membrane, layers);
     ``u`` (n, 6): the state (default: solved here); ``load``: how ``model.loads`` depends on
-    the node positions (None: it does not)."""
+    the node positions (None: it does not). On one BLAS thread, as the eigensolver: the
+    element products are thin and batched, and threads on the shared machine cost 5x."""
+    with threadpool_limits(limits=1, user_api="blas"):
+        return _gradients(model, outputs, section, u, load)
+
+
+def _gradients(model, outputs, section, u, load):
     if model.material.plastic:
         raise ValueError("shell sensitivities: linear elastic models only")
     section = Section() if section is None else section

@@ -105,8 +105,7 @@ class Context:
             BmT, BbT = self.ops.transposed
             self._em = (vm @ BmT).reshape(m, k, g, 3)
             self._kb = (vb @ BbT).reshape(m, k, g, 3)
-            self._Cem = (self._em.reshape(-1, 3) @ self.C.T).reshape(self._em.shape)
-            self._Ckb = (self._kb.reshape(-1, 3) @ self.C.T).reshape(self._kb.shape)
+            self._Cem, self._Ckb = apply3(self.C, self._em), apply3(self.C, self._kb)
         return self._em, self._kb, self._Cem, self._Ckb
 
     def strains(self, name: str) -> tuple[np.ndarray, np.ndarray]:
@@ -123,9 +122,13 @@ class Context:
         s0, s1, s2 = (self.s[n] * t ** (n + 1) for n in range(3))
         w = np.repeat(GAUSS_W, 3)  # the in-plane rule over (g, component)
         ea, ka, Ceb, Ckbb = em[:, i], kb[:, i], Cem[:, j], Ckb[:, j]
-        out = s0 * ((ea * Ceb).reshape(m, -1) @ w) + s2 * ((ka * Ckbb).reshape(m, -1) @ w)
+
+        def rule(x):
+            return np.einsum("mq,q->m", x.reshape(m, -1), w)
+
+        out = s0 * rule(ea * Ceb) + s2 * rule(ka * Ckbb)
         if self.s[1] != 0.0:
-            out += s1 * ((ea * Ckbb + ka * Ceb).reshape(m, -1) @ w)
+            out += s1 * rule(ea * Ckbb + ka * Ceb)
         out *= self.ops.area
         if self.ops.drill is not None:
             dr = self.local[:, [i, j]][..., MEMBRANE_LOCAL].reshape(m, 2, 9)
@@ -163,6 +166,13 @@ class Context:
         other.t = t
         self._all()
         return other
+
+
+def apply3(C: np.ndarray, a: np.ndarray) -> np.ndarray:
+    """C (3, 3) applied to the last axis of a (..., 3), elementwise (no BLAS call: these
+    products are too thin for it)."""
+    return np.stack([a[..., 0] * C[i, 0] + a[..., 1] * C[i, 1] + a[..., 2] * C[i, 2]
+                     for i in range(3)], axis=-1)
 
 
 def corner_quadratic(grad: np.ndarray, ve: np.ndarray) -> np.ndarray:
