@@ -124,7 +124,7 @@ class Context:
         ea, ka, Ceb, Ckbb = em[:, i], kb[:, i], Cem[:, j], Ckb[:, j]
 
         def rule(x):
-            return np.einsum("mq,q->m", x.reshape(m, -1), w)
+            return x.reshape(m, -1) @ w
 
         out = s0 * rule(ea * Ceb) + s2 * rule(ka * Ckbb)
         if self.s[1] != 0.0:
