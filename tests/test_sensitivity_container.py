@@ -209,3 +209,6 @@ def test_only_linear_elastic_native_outputs_have_an_adjoint(cup):
     assert differentiable_outputs(other) == frozenset()
     with pytest.raises(ValueError, match="no adjoint for mass"):
         shell_gradients(cm, a, ["mass"])
+    probe = replace(a, info={**a.info, "buckling_from_base": True})
+    with pytest.raises(ValueError, match="base point's modes"):
+        shell_gradients(cm, probe, ["buckling_factor_ks"])

@@ -69,6 +69,9 @@ def shell_gradients(model, analysis, names) -> dict[str, ShellGradient]:
             b = analysis.buckling
             if b is None:
                 raise ValueError("shell_gradients: the analysis has no buckling result")
+            if analysis.info.get("buckling_from_base"):
+                raise ValueError("shell_gradients: the buckling factors came from a base "
+                                 "point's modes (an FD probe); analyse the design itself")
             outputs[name] = BucklingKS(b.load_factors, b.modes, spec.buckling_rho)
     return _shell_gradients(analysis.shell_model, outputs, section=_section(model, analysis),
                             u=analysis.shell_result.displacement, load=rim_load(model, wall))
