@@ -27,6 +27,7 @@ from pdemesh.shell.sensitivity.stress import Prepared
 
 CLUSTER = 1e-7  # factors within this relative gap are one repeated factor (the eigensolver's
 # modes of a numerically double factor are an arbitrary basis of its plane; tol 1e-10)
+NEGLIGIBLE = 1e-13  # dF/dlambda_j below this fraction of the largest: the mode is left out
 
 
 def cluster_average(lam: np.ndarray, c: np.ndarray, tol: float = CLUSTER) -> np.ndarray:
@@ -52,19 +53,24 @@ class BucklingKS:
     def prepare(self, d: Discretisation, u: np.ndarray) -> Prepared:
         el = d.el
         lam = np.asarray(self.load_factors, float)
-        phi = np.asarray(self.modes, float).reshape(len(lam), -1)
+        c = cluster_average(lam, factor_ks_weights(lam, self.rho))
+        value = factor_ks(lam, self.rho)
+        # modes whose weight is below round-off of the largest (KS: exp(-rho gap)) add nothing
+        keep = np.abs(c) > NEGLIGIBLE * np.abs(c).max()
+        lam, c = lam[keep], c[keep]
+        phi = np.asarray(self.modes, float)[keep].reshape(len(lam), -1)
         phi = np.where(d.free_mask, phi, 0.0)
         N = el.t[:, None] * (el.strains(u)[..., :3].mean(axis=1) @ d.sec.C.T)  # (m, 3)
         grad = shape_gradients(el.xy, el.area)
         q = [corner_quadratic(grad, p[el.dofs]) for p in phi]  # (m, 3) each
         gamma = np.array([-np.sum(el.area * np.einsum("mi,mi->m", N, qj)) for qj in q])
-        a = cluster_average(lam, factor_ks_weights(lam, self.rho)) / gamma
+        a = c / gamma
         qa = sum(aj * lj * qj for aj, lj, qj in zip(a, lam, q, strict=True))
         # d(sum_j a_j lambda_j phi_j^T K_g phi_j)/du_e = A t mean_g(B_m)^T C qa
         Bm = el.B[:, :, :3].mean(axis=1)  # (m, 3, 18)
         rhs_e = (el.area * el.t)[:, None] * np.einsum("mij,mi->mj", Bm, qa @ d.sec.C)
         names = [f"mode:{j}" for j in range(len(lam))]
-        return Prepared(factor_ks(lam, self.rho), d.asm.vector(rhs_e),
+        return Prepared(value, d.asm.vector(rhs_e),
                         dict(zip(names, phi, strict=True)), _BucklingFunctional(names, a, lam))
 
 
