@@ -10,11 +10,11 @@ the frame R, which turns the fixed global vectors into element-frame ones. R cha
 dR = W R, W skew with axial vector omega, so the element-frame vectors change by omega x v:
 dPhi/dX = dPhi/dp dp/dX + dPhi/domega omega(X). dPhi/dp by central differences with the
 operators rebuilt 6 times (p +- h e_k, h = ``STEP`` x the element size sqrt(2 A)), dPhi/domega
-by central differences along e_k x v (angle ``STEP``, no rebuild), dp/dX and omega(X) from the
-frames at X +- h. The steps sit in the plateau between truncation (h^2) and round-off
-(eps |X| / h) errors (tests/test_sensitivity_elements.py). The thickness enters the section
-(t, t^2, t^3), the drilling penalty and the membrane forces polynomially and the stresses
-linearly: a 5-point stencil (exact to degree 4). Units SI; docs/theory.md, "Design
+by central differences along e_k x v (angle ``STEP``, no rebuild); dp/dX and omega(X) in closed
+form (:func:`frame_rates`). The steps sit in the plateau between truncation (h^2) and
+round-off (eps |X| / h) errors (tests/test_sensitivity_elements.py). The thickness enters the
+section (t, t^2, t^3), the drilling penalty and the membrane forces polynomially and the
+stresses linearly: a 5-point stencil (exact to degree 4). Units SI; docs/theory.md, "Design
 sensitivities: the shell".
 """
 
@@ -228,6 +228,27 @@ def spin(local: np.ndarray, axis: int) -> np.ndarray:
     return out
 
 
+def frame_rates(R: np.ndarray, xy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """d p / d X and omega(X) (each (3, m, corner, component)) of the element frames, in
+    closed form: p = (x1, x2, y2) the local corner coordinates, omega the rate of the frame's
+    rotation as the element-frame vectors see it (d v_local = omega x v_local), per unit
+    motion of each corner coordinate. With d1 = X1 - X0, d2 = X2 - X0 and the frame's rows
+    e1, e2, e3: dx1 = e1.dd1, dx2 = (y2 / x1) e2.dd1 + e1.dd2, dy2 = -(x2 / x1) e2.dd1 +
+    e2.dd2; e1 turns by e2.dd1 / x1 about e3 and e3 by e3.dn / (x1 y2), dn = dd1 x d2 + d1 x
+    dd2, so omega = (e3.(x2 dd1 - x1 dd2), y2 e3.dd1, 0) / (x1 y2) - (0, 0, e2.dd1 / x1)."""
+    e1, e2, e3 = R[:, 0], R[:, 1], R[:, 2]
+    x1, x2, y2 = xy[:, 1, 0, None], xy[:, 2, 0, None], xy[:, 2, 1, None]
+    a2 = x1 * y2
+    zero = np.zeros_like(e1)
+    # gradients (m, 3) of each quantity with respect to d1 and d2
+    grads = [(e1, zero), (y2 * e2 / x1, e1), (-x2 * e2 / x1, e2),  # x1, x2, y2
+             (x2 * e3 / a2, -x1 * e3 / a2), (y2 * e3 / a2, zero), (-e2 / x1, zero)]  # omega
+    out = np.empty((6, len(R), 3, 3))
+    for q, (g1, g2) in enumerate(grads):
+        out[q, :, 0], out[q, :, 1], out[q, :, 2] = -(g1 + g2), g1, g2
+    return out[:3], out[3:]
+
+
 def _params(xy: np.ndarray) -> np.ndarray:
     return np.stack([xy[:, 1, 0], xy[:, 2, 0], xy[:, 2, 1]])
 
@@ -274,8 +295,8 @@ def element_derivatives(model: ShellModel, section: Section, vectors: dict,
         for sign in (1.0, -1.0):
             p = p0.copy()
             p[k] += sign * h
-            f.append(evaluate(context(local_operators(_xy(p), 0.5 * p[0] * p[2],
-                                                      section.membrane, mat.nu), R0)))
+            ops = local_operators(_xy(p), 0.5 * p[0] * p[2], section.membrane, mat.nu)
+            f.append(evaluate(Context(ops, glob, base.local, t0, (C, G), zr, sums)))
         dp.append((f[0] - f[1]) / (2 * h))
     # the frame's part: R changes by dR = W R0, W skew (omega), so the element-frame vectors
     # change by omega x v; dPhi/domega_k by central differences along e_k x v (angle ``step``)
@@ -285,20 +306,9 @@ def element_derivatives(model: ShellModel, section: Section, vectors: dict,
         turn = base.with_local(spin(base.local, k))
         f = [evaluate(base.shifted(turn, sign * theta)) for sign in (1.0, -1.0)]
         dw.append((f[0] - f[1]) / (2 * step))
-    coords = np.zeros((len(functionals), m, 3, 3))
-    for a in range(3):
-        for c in range(3):
-            R, p = [], []
-            for sign in (1.0, -1.0):
-                X = Xe.copy()
-                X[:, a, c] += sign * h
-                Ri, xy, _ = element_frames(X.reshape(-1, 3), flat)
-                R.append(Ri)
-                p.append(_params(xy))
-            W = ((R[0] - R[1]) / (2 * h[:, None, None])) @ R0.transpose(0, 2, 1)
-            omega = (W[:, 2, 1], W[:, 0, 2], W[:, 1, 0])
-            dpdx = (p[0] - p[1]) / (2 * h)
-            coords[:, :, a, c] = sum(dp[k] * dpdx[k] + dw[k] * omega[k] for k in range(3))
+    dpdx, omega = frame_rates(R0, xy0)  # (3, m, corner, component) each
+    coords = sum(np.asarray(dp[k])[:, :, None, None] * dpdx[k]
+                 + np.asarray(dw[k])[:, :, None, None] * omega[k] for k in range(3))
     ht = THICKNESS_STEP * t0
     ft = {j: evaluate(base.with_thickness(t0 + j * ht)) for j in (-2, -1, 1, 2)}
     dt = (8 * (ft[1] - ft[-1]) - (ft[2] - ft[-2])) / (12 * ht)
