@@ -34,4 +34,16 @@ class ShellGradient:
     thickness: np.ndarray
 
 
-__all__ = ["ShellGradient"]
+@dataclass(frozen=True)
+class Prepared:
+    """An output at the design: its value, the adjoint right-hand side d J / d u (ndof,), the
+    extra global vectors its functional reads (name -> (ndof,)) and the functional of its
+    explicit dependence on the element geometry and thickness (u held fixed)."""
+
+    value: float
+    rhs: np.ndarray
+    vectors: dict
+    explicit: object
+
+
+__all__ = ["Prepared", "ShellGradient"]

@@ -21,9 +21,9 @@ import numpy as np
 
 from pdemesh.shell.native.analysis.discretisation import Discretisation
 from pdemesh.shell.native.elements.geometric import shape_gradients
+from pdemesh.shell.sensitivity import Prepared
 from pdemesh.shell.sensitivity.aggregate import factor_ks, factor_ks_weights
 from pdemesh.shell.sensitivity.elements import Context, corner_quadratic
-from pdemesh.shell.sensitivity.stress import Prepared
 
 CLUSTER = 1e-7  # factors within this relative gap are one repeated factor (the eigensolver's
 # modes of a numerically double factor are an arbitrary basis of its plane; tol 1e-10)

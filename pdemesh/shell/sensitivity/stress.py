@@ -19,6 +19,7 @@ import numpy as np
 
 from pdemesh.shell.model import plane_stress_max_shear, plane_stress_von_mises
 from pdemesh.shell.native.analysis.discretisation import Discretisation
+from pdemesh.shell.sensitivity import Prepared
 from pdemesh.shell.sensitivity.aggregate import ks, ks_weights
 from pdemesh.shell.sensitivity.elements import Context
 
@@ -95,15 +96,3 @@ class _StressFunctional:
         z = ctx.t * ctx.zr[self.zi]
         sig = (em[rows, self.gi] + z[:, None] * kb[rows, self.gi]) @ ctx.C.T
         return self.w * measure_of(self.measure, sig)
-
-
-@dataclass(frozen=True)
-class Prepared:
-    """An output at the design: its value, the adjoint right-hand side d J / d u (ndof,), the
-    extra global vectors its functional reads (name -> (ndof,)) and the functional of its
-    explicit dependence on the element geometry and thickness (u held fixed)."""
-
-    value: float
-    rhs: np.ndarray
-    vectors: dict
-    explicit: object
