@@ -87,7 +87,8 @@ def test_element_derivatives_match_the_solver_operators(setup, membrane):
 
 def test_element_step_converges_as_h2_and_sits_in_the_plateau(setup):
     """The element step: the error of h = 1e-2 and 1e-3 (element sizes) falls ~100-fold
-    (h^2), and STEP and 10 x smaller agree to 1e-8 (the round-off floor eps |X| / h)."""
+    (h^2), and STEP and 10 x smaller agree to 1e-8 (measured 5e-10: the round-off floor
+    eps / h of the local perturbations)."""
     model, vec = setup
     sec = Section()
     d = {h: element_derivatives(model, sec, vec, [functional], step=h).coordinates[0]

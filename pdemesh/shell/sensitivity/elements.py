@@ -35,7 +35,9 @@ from pdemesh.shell.native.material.plasticity import plane_stress_C
 from pdemesh.shell.native.material.section import layer_rule
 from pdemesh.shell.options import Section
 
-STEP = 3e-5  # relative element-level step: truncation ~STEP^2, round-off ~1e-16 |X| / (STEP L)
+STEP = 3e-6  # relative element-level step (of the element size for p, in rad for omega): the
+# perturbations act on local quantities of size L, so truncation ~STEP^2 and round-off
+# ~1e-16 / STEP (not |X| / L times that): 1e-10 relative at 3e-6 (measured plateau 1e-5..1e-6)
 THICKNESS_STEP = 1e-3  # relative thickness step of the 5-point stencil (exact to degree 4)
 
 
