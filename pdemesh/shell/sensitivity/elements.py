@@ -163,10 +163,10 @@ class Context:
 
     def with_thickness(self, t: np.ndarray) -> Context:
         """The same geometry and vectors at thickness t (the strains are kept)."""
+        self._all()
         other = object.__new__(Context)
         other.__dict__.update(self.__dict__)
         other.t = t
-        self._all()
         return other
 
 
