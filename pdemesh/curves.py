@@ -49,7 +49,8 @@ class Transform:
 
     def matrix(self) -> np.ndarray:
         """3x3 linear part R . S."""
-        ax, ay, az = np.radians([self.rot_x, self.rot_y, self.rot_z])
+        # np.radians, written out so that complex angles (a complex-step derivative) pass
+        ax, ay, az = np.asarray([self.rot_x, self.rot_y, self.rot_z]) * (np.pi / 180.0)
         cx, sx = np.cos(ax), np.sin(ax)
         cy, sy = np.cos(ay), np.sin(ay)
         cz, sz = np.cos(az), np.sin(az)
@@ -155,6 +156,90 @@ def fourier(coefficients, center=(0.0, 0.0, 0.0), *, samples: int = 64) -> Curve
     return Curve(pts + np.asarray(center, dtype=float))
 
 
+MIN_EXPONENT = 2.0  # a superellipse below it has infinite curvature where it crosses its axes
+
+
+def superellipse(radius: float, center=(0.0, 0.0, 0.0), *, exponent: float = 4.0,
+                 aspect: float = 1.0, angle: float = 0.0, samples: int = 64,
+                 radial=None) -> Curve:
+    """Horizontal superellipse |x / radius|^n + |y / (aspect radius)|^n = 1 (n = ``exponent``):
+    2 is the ellipse, larger n a rounded rectangle, n -> inf the rectangle; ``angle`` (degrees)
+    turns it about ``center``.
+
+    Sampled at equal steps of the polar angle v of the round shape (aspect 1):
+    r_n(v) = radius (|cos v|^n + |sin v|^n)^(-1/n), then stretched by ``aspect`` along its own
+    y-axis. ``radial`` (M,) metres added to r_n(v) before the stretch (the ring's radial
+    harmonics). The samples are affine in ``aspect`` and in ``radial``, not in ``exponent``
+    (:func:`superellipse_exponent_derivative`).
+    """
+    if not (radius > 0 and aspect > 0):
+        raise ValueError(f"superellipse radius and aspect must be > 0, got {radius}, {aspect}")
+    if not exponent >= MIN_EXPONENT:
+        raise ValueError(f"superellipse exponent must be >= {MIN_EXPONENT:g} (below, its "
+                         f"curvature is infinite on its axes), got {exponent}")
+    r = radius * _superellipse_radius(_angles(samples), exponent)
+    if radial is not None:
+        r = r + np.asarray(radial, dtype=float)
+    return Curve(polar_ring(r, aspect=aspect, angle=angle, center=center))
+
+
+def _superellipse_radius(v: np.ndarray, n: float) -> np.ndarray:
+    """(|cos v|^n + |sin v|^n)^(-1/n), the polar radius of the unit superellipse."""
+    return (np.abs(np.cos(v)) ** n + np.abs(np.sin(v)) ** n) ** (-1.0 / n)
+
+
+def polar_ring(r: np.ndarray, *, aspect: float = 1.0, angle: float = 0.0,
+               center=(0.0, 0.0, 0.0)) -> np.ndarray:
+    """(M, 3) points r(v) (cos v, sin v) at v = 2 pi j / M, stretched by ``aspect`` along y and
+    turned by ``angle`` (degrees) about ``center``: the superellipse's map, linear in r."""
+    r = np.asarray(r, dtype=float)
+    v = _angles(len(r))
+    return _stretched(r[:, None] * np.c_[np.cos(v), np.sin(v)], aspect, angle, center)
+
+
+def _stretched(xy: np.ndarray, aspect: float, angle: float, center) -> np.ndarray:
+    """(M, 3) points: xy (M, 2) stretched by aspect along y, turned by angle, about center."""
+    a = np.radians(angle)
+    x, y = xy[:, 0], aspect * xy[:, 1]
+    pts = np.c_[x * np.cos(a) - y * np.sin(a), x * np.sin(a) + y * np.cos(a), np.zeros(len(x))]
+    return pts + np.asarray(center, dtype=float)
+
+
+def superellipse_exponent_derivative(radius: float, *, exponent: float, aspect: float = 1.0,
+                                     angle: float = 0.0, samples: int = 64) -> np.ndarray:
+    """d(samples)/d(exponent) (M, 3) of :func:`superellipse`, analytically (m per unit n)."""
+    v = _angles(samples)
+    n = float(exponent)
+    c, s = np.abs(np.cos(v)), np.abs(np.sin(v))
+    g = c**n + s**n
+    with np.errstate(divide="ignore", invalid="ignore"):
+        gn = np.where(c > 0, c**n * np.log(np.where(c > 0, c, 1.0)), 0.0) + np.where(
+            s > 0, s**n * np.log(np.where(s > 0, s, 1.0)), 0.0)  # dg/dn
+    f = g ** (-1.0 / n)
+    dr = radius * f * (np.log(g) / n**2 - gn / (n * g))
+    return polar_ring(dr, aspect=aspect, angle=angle)
+
+
+def radial_directions(samples: np.ndarray) -> np.ndarray:
+    """(M, 3) unit vectors from the centroid of a ring to its samples, in the ring's best-fit
+    plane: the directions of its radial harmonics. ValueError when a sample sits on the
+    centroid (no radial direction)."""
+    s = np.asarray(samples, dtype=float)
+    d = s - s.mean(axis=0)
+    normal = np.linalg.svd(d, full_matrices=False)[2][2]
+    d = d - np.outer(d @ normal, normal)
+    norm = np.linalg.norm(d, axis=1)
+    if norm.min() <= 1e-9 * norm.max():
+        raise ValueError("a ring sample lies on the ring's centroid: no radial direction")
+    return d / norm[:, None]
+
+
+def harmonic(k: int, kind: str, samples: int) -> np.ndarray:
+    """cos(k v) or sin(k v) (``kind`` "cos" / "sin") at v_j = 2 pi j / samples, (M,)."""
+    kv = k * _angles(samples)
+    return np.cos(kv) if kind == "cos" else np.sin(kv)
+
+
 class CurveFileWarning(InputWarning):
     """A curve file was read with a correction (a repeated closing sample dropped)."""
 
@@ -229,7 +314,18 @@ def _check_order(data: np.ndarray, tol: float, source: str) -> None:
         return
     c = data - data.mean(axis=0)
     axes = np.linalg.svd(c, full_matrices=False)[2][:2]
-    p = c @ axes.T  # (M, 2) on the best-fit plane
+    hit = first_crossing(c @ axes.T)  # (M, 2) on the best-fit plane
+    if hit is not None:
+        s, t = hit
+        raise InputError(f"the curve crosses itself between samples {s + 1}-{s + 2} and "
+                         f"{t + 1}-{(t + 1) % M + 1} (samples not in order around?)",
+                         source=source)
+
+
+def first_crossing(p: np.ndarray) -> tuple[int, int] | None:
+    """The first pair (s, t), s < t, of non-adjacent edges of the closed polygon p (M, 2)
+    that cross (edge i joins p[i] and p[i + 1 mod M]); None when the polygon is simple."""
+    M = len(p)
     a, b = p, np.roll(p, -1, axis=0)
     cross = lambda o, q, r: (q[..., 0] - o[..., 0]) * (r[..., 1] - o[..., 1]) - (
         q[..., 1] - o[..., 1]) * (r[..., 0] - o[..., 0])
@@ -246,9 +342,8 @@ def _check_order(data: np.ndarray, tol: float, source: str) -> None:
         if hit.any():
             ii, jj = np.argwhere(hit)[0]
             s, t = sorted((int(i[ii, 0]), int(jj)))
-            raise InputError(f"the curve crosses itself between samples {s + 1}-{s + 2} and "
-                             f"{t + 1}-{(t + 1) % M + 1} (samples not in order around?)",
-                             source=source)
+            return s, t
+    return None
 
 
 def from_file(path, *, samples: int | None = None) -> Curve:

@@ -3,23 +3,28 @@
 Sections (every mistake is an ``InputError`` naming file and key)::
 
     [surface]        a, s, t, samples, modes, remainder
-    [curves.NAME]    NAME in p0 d0 c0 p1 d1 c1: shape (circle | ellipse | fourier | file) with its
-                     parameters, plus optional transform keys (dx dy dz scale scale_r scale_x
-                     scale_y scale_z rot_x rot_y rot_z)
+    [curves.NAME]    NAME in p0 d0 c0 p1 d1 c1: shape (circle | ellipse | superellipse | fourier
+                     | file) with its parameters, optional fixed radial ``harmonics`` and
+                     optional transform keys (dx dy dz scale scale_r scale_x scale_y scale_z
+                     rot_x rot_y rot_z)
     [mesh]           n_triangles, layout, sweeps, slide_boundary, rows, columns,
                      boundary_refine, boundary_fraction, boundary_widths, boundary_growth,
                      boundary_thickness, per_design, per_design_sweeps
 
 Geometric design variables (docs/theory.md, "Boundary curves and the design parameterisation"):
-``a``, ``s0``, ``s1``, ``t0``, ``t1`` (the PDE's scalars) and ``CURVE.FIELD`` (one field of one
-curve's transform, e.g. ``d0.scale_r``). Units: m, angles in degrees.
+``a``, ``s0``, ``s1``, ``t0``, ``t1`` (the PDE's scalars), ``CURVE.FIELD`` (one field of one
+curve's transform, e.g. ``d0.scale_r``), ``CURVE.cos.K`` / ``CURVE.sin.K`` (the amplitude, m, of
+the radial harmonic K of a ring: r(v) -> r(v) + a cos(K v) + b sin(K v), added to the base ring
+before its transform) and, on a superellipse, ``CURVE.exponent`` and ``CURVE.aspect``. Units: m,
+angles in degrees. A ring's samples are affine in each variable except the rotations and the
+superellipse exponent; :func:`curve_sample_derivative` gives d(samples)/d(variable) exactly.
 
 :func:`build_design` is the one place where a design's values become curves and a surface.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -31,21 +36,97 @@ from pdemesh.validate import Section
 from pdemesh.variables import VariableRule
 
 CURVE_NAMES = ("p0", "d0", "c0", "p1", "d1", "c1")
-SHAPES = ("circle", "ellipse", "fourier", "file")
+SHAPES = ("circle", "ellipse", "superellipse", "fourier", "file")
 LAYOUTS = ("grid", "lattice")
 SURFACE_VARIABLES = ("a", "s0", "s1", "t0", "t1")
+HARMONIC_KINDS = ("cos", "sin")
+SUPERELLIPSE_VARIABLES = ("exponent", "aspect")
+
+
+@dataclass(frozen=True)
+class SuperellipseSpec:
+    """A superellipse ring's keys (:func:`pdemesh.curves.superellipse`): radius (m), center
+    (m), exponent, aspect (ry / rx), angle (degrees)."""
+
+    radius: float
+    center: tuple
+    exponent: float = 4.0
+    aspect: float = 1.0
+    angle: float = 0.0
 
 
 @dataclass(frozen=True)
 class CurveSpec:
-    """One boundary curve: a base shape and the transform applied to it."""
+    """One boundary curve: a base shape, fixed radial harmonics and the transform applied.
+
+    harmonics: {(kind, k): amplitude (m)}, kind "cos" or "sin"; superellipse: its keys when
+    the shape is a superellipse (then ``curve`` is the superellipse of those keys, and its
+    exponent and aspect may be design variables).
+    """
 
     name: str
     curve: Curve
     transform: Transform = Transform()
+    harmonics: dict = field(default_factory=dict)
+    superellipse: SuperellipseSpec | None = None
 
-    def build(self, transform: Transform | None = None) -> Curve:
-        return self.curve.transformed(transform or self.transform)
+    def harmonic(self, kind: str, k: int) -> float:
+        return float(self.harmonics.get((kind, int(k)), 0.0))
+
+    def shaped(self, values: dict | None = None) -> Curve:
+        """The ring before its transform: the base shape with the design's exponent and
+        aspect (superellipse) and the radial harmonics (the file's, or the design's)."""
+        values = values or {}
+        M = self.curve.n_samples
+        radial = self._radial(values)
+        if self.superellipse is not None:
+            e = self.superellipse
+            return curves.superellipse(
+                e.radius, e.center, exponent=values.get(self.name + ".exponent", e.exponent),
+                aspect=values.get(self.name + ".aspect", e.aspect), angle=e.angle, samples=M,
+                radial=radial)
+        if radial is None:
+            return self.curve
+        return Curve(self.curve.samples + radial[:, None] * self.directions())
+
+    def directions(self) -> np.ndarray:
+        """(M, 3) radial unit vectors of the base ring (not a superellipse's)."""
+        return curves.radial_directions(self.curve.samples)
+
+    def _radial(self, values: dict) -> np.ndarray | None:
+        """Sum of the radial harmonics (M,), m; None when there are none."""
+        amps = dict(self.harmonics)
+        prefix = self.name + "."
+        for key, val in values.items():
+            kind, k = harmonic_of(key, prefix)
+            if kind:
+                amps[(kind, k)] = val
+        if not amps:
+            return None
+        M = self.curve.n_samples
+        return sum(a * curves.harmonic(k, kind, M) for (kind, k), a in sorted(amps.items()))
+
+    def transform_of(self, values: dict | None = None) -> Transform:
+        """The transform with the design's values of its fields."""
+        tr = self.transform
+        for key, val in (values or {}).items():
+            curve, _, fld = key.partition(".")
+            if curve == self.name and fld in Transform.field_names():
+                tr = tr.with_value(fld, val)
+        return tr
+
+    def build(self, transform: Transform | None = None, values: dict | None = None) -> Curve:
+        return self.shaped(values).transformed(transform or self.transform_of(values))
+
+
+def harmonic_of(name: str, prefix: str = "") -> tuple[str | None, int]:
+    """(kind, k) of a variable named PREFIX + "cos.K" or "sin.K"; (None, 0) otherwise."""
+    if not name.startswith(prefix):
+        return None, 0
+    kind, _, k = name[len(prefix):].partition(".")
+    if kind in HARMONIC_KINDS and k.isdigit():
+        return kind, int(k)
+    return None, 0
 
 
 @dataclass(frozen=True)
@@ -86,6 +167,7 @@ class MeshSpec:
     boundary_thickness: float | None = None
     per_design: str = "fixed"
     per_design_sweeps: int = 3
+    waves: int = 0  # most waves around a ring of any design: not a key (:func:`with_waves`)
 
 
 @dataclass(frozen=True)
@@ -108,9 +190,46 @@ class GeometryConfig:
             curve, fld = name.split(".", 1)
             if curve in CURVE_NAMES and fld in Transform.field_names():
                 return VariableRule(default=getattr(self.curves[curve].transform, fld))
+            if curve in CURVE_NAMES:
+                rule = self._shape_rule(self.curves[curve], fld)
+                if rule is not None:
+                    return rule
         valid = (", ".join(SURFACE_VARIABLES) + ", or CURVE.FIELD with CURVE in "
-                 + " ".join(CURVE_NAMES) + " and FIELD in " + " ".join(Transform.field_names()))
+                 + " ".join(CURVE_NAMES) + " and FIELD in " + " ".join(Transform.field_names())
+                 + ", cos.K, sin.K (a radial harmonic) or, on a superellipse, "
+                 + " ".join(SUPERELLIPSE_VARIABLES))
         return VariableRule(reason=f"unknown design variable {name!r}; valid: {valid}")
+
+    @property
+    def harmonic_limit(self) -> int:
+        """The highest radial harmonic a ring may carry: K + 1 <= the surface's modes N (a
+        radial harmonic K of a ring moves its Cartesian Fourier modes K - 1 and K + 1)."""
+        n = self.surface.modes if self.surface.modes is not None else (
+            (self.surface.samples - 1) // 2)
+        return n - 1
+
+    def _shape_rule(self, spec: CurveSpec, fld: str) -> VariableRule | None:
+        """The rule of a curve-shape variable (cos.K, sin.K, exponent, aspect), else None."""
+        kind, k = harmonic_of(fld)
+        if kind:
+            top = self.harmonic_limit
+            if not 1 <= k <= top:
+                return VariableRule(reason=(
+                    f"harmonic {k} of {spec.name} is outside 1..{top}: with [surface] samples ="
+                    f" {self.surface.samples}" + (f" and modes = {self.surface.modes}"
+                                                  if self.surface.modes is not None else "")
+                    + f" the surface keeps Fourier modes up to {top + 1}, and a radial "
+                    "harmonic K needs mode K + 1 (raise samples)"))
+            return VariableRule(default=spec.harmonic(kind, k), scaled=True, unit="m")
+        if fld in SUPERELLIPSE_VARIABLES:
+            e = spec.superellipse
+            if e is None:
+                return VariableRule(reason=f"{spec.name}.{fld} needs [curves.{spec.name}] "
+                                    "shape = \"superellipse\"")
+            if fld == "exponent":
+                return VariableRule(default=e.exponent, minimum=curves.MIN_EXPONENT)
+            return VariableRule(default=e.aspect, positive=True)
+        return None
 
 
 @dataclass(frozen=True)
@@ -172,6 +291,13 @@ def _parse_curve(sec: Section, name: str, samples: int) -> CurveSpec:
             curve = curves.ellipse(sec.finite("rx", None, positive=True),
                                    sec.finite("ry", None, positive=True), center,
                                    angle=sec.finite("angle", 0.0), samples=samples)
+        elif shape == "superellipse":
+            sup = SuperellipseSpec(
+                sec.finite("radius", None, positive=True), center,
+                exponent=sec.finite("exponent", 4.0, lo=curves.MIN_EXPONENT, hi=1000.0),
+                aspect=sec.finite("aspect", 1.0, positive=True), angle=sec.finite("angle", 0.0))
+            curve = curves.superellipse(sup.radius, center, exponent=sup.exponent,
+                                        aspect=sup.aspect, angle=sup.angle, samples=samples)
         elif shape == "fourier":
             curve = curves.fourier(_fourier_coefficients(sec), center, samples=samples)
         else:
@@ -188,8 +314,38 @@ def _parse_curve(sec: Section, name: str, samples: int) -> CurveSpec:
     for key in Transform.field_names():
         if sec.has(key):
             values[key] = sec.finite(key, None)
+    harmonics = _harmonics(sec, (samples - 1) // 2 - 1)
+    spec = CurveSpec(name, curve, Transform(**values), harmonics,
+                     sup if shape == "superellipse" else None)
+    if harmonics and spec.superellipse is None:
+        try:
+            spec.directions()
+        except ValueError as exc:
+            raise sec.err("harmonics", str(exc)) from None
     sec.done()
-    return CurveSpec(name, curve, Transform(**values))
+    return spec
+
+
+def _harmonics(sec: Section, top: int) -> dict:
+    """The ``harmonics`` key: a list of [K, a, b] (K an integer 1..top, a and b the cos and
+    sin amplitudes in m) -> {(kind, K): amplitude}."""
+    raw = sec.get("harmonics", list, [])
+    out = {}
+    for row in raw:
+        ok = (isinstance(row, list) and len(row) == 3 and all(
+            isinstance(x, (int, float)) and not isinstance(x, bool) for x in row)
+            and float(row[0]).is_integer() and np.all(np.isfinite(row)))
+        if not ok:
+            raise sec.err("harmonics", f"must be a list of [K, a, b] (K an integer, a and b in "
+                          f"m), got {row!r}")
+        k = int(row[0])
+        if not 1 <= k <= top:
+            raise sec.err("harmonics", f"harmonic {k} is outside 1..{top} (the surface keeps "
+                          f"Fourier modes up to {top + 1}, a radial harmonic K needs K + 1)")
+        if ("cos", k) in out:
+            raise sec.err("harmonics", f"harmonic {k} given twice")
+        out[("cos", k)], out[("sin", k)] = float(row[1]), float(row[2])
+    return out
 
 
 def _fourier_coefficients(sec: Section) -> np.ndarray:
@@ -244,14 +400,58 @@ def parse_mesh(sec: Section) -> MeshSpec:
 def build_curves(cfg: GeometryConfig, values: dict[str, float] | None = None) -> dict[str, Curve]:
     """The six boundary curves with the design values applied to their transforms."""
     values = values or {}
-    out = {}
-    for name, spec in cfg.curves.items():
-        tr = spec.transform
-        for key, val in values.items():
-            if key.startswith(name + "."):
-                tr = tr.with_value(key.split(".", 1)[1], val)
-        out[name] = spec.build(tr)
-    return out
+    return {name: spec.build(values=values) for name, spec in cfg.curves.items()}
+
+
+def curve_sample_derivative(cfg: GeometryConfig, values: dict[str, float] | None,
+                            name: str) -> tuple[str, np.ndarray]:
+    """(curve, d(samples)/d(variable) (M, 3)) of a curve variable ``CURVE.FIELD`` at a design.
+
+    Exact: harmonic amplitudes and aspects enter the samples linearly; translations and
+    dilations affinely; rotations and the superellipse exponent by their analytic derivatives
+    (a rotation's matrix by complex step, which is exact to round-off). The surface's
+    coefficients are linear in the six rings' samples (:mod:`pdemesh.surface`), so this and
+    the surface's linearity give d(X(u, v))/d(variable). KeyError for a name that is not a
+    curve variable.
+    """
+    values = dict(values or {})
+    curve, _, fld = name.partition(".")
+    if curve not in cfg.curves or not fld:
+        raise KeyError(name)
+    spec = cfg.curves[curve]
+    tr = spec.transform_of(values)
+    x = spec.shaped(values).samples
+    if fld in Transform.field_names():
+        if fld in ("dx", "dy", "dz"):
+            return curve, np.broadcast_to(np.eye(3)["xyz".index(fld[1])], x.shape).copy()
+        h = 1e-30
+        dM = np.imag(replace(tr, **{fld: getattr(tr, fld) + 1j * h}).matrix()) / h
+        return curve, (x - x.mean(axis=0)) @ dM.T
+    dx = _shape_derivative(spec, values, fld)
+    M = tr.matrix()
+    return curve, dx.mean(axis=0) + (dx - dx.mean(axis=0)) @ M.T
+
+
+def _shape_derivative(spec: CurveSpec, values: dict, fld: str) -> np.ndarray:
+    """d(shaped samples)/d(fld) (M, 3) before the transform: a harmonic, exponent or aspect."""
+    M = spec.curve.n_samples
+    kind, k = harmonic_of(fld)
+    e = spec.superellipse
+    if kind and e is None:
+        return curves.harmonic(k, kind, M)[:, None] * spec.directions()
+    if e is None or not (kind or fld in SUPERELLIPSE_VARIABLES):
+        raise KeyError(f"{spec.name}.{fld}")
+    exponent = values.get(spec.name + ".exponent", e.exponent)
+    aspect = values.get(spec.name + ".aspect", e.aspect)
+    if kind:  # a radial harmonic of the superellipse: added to its polar radius
+        return curves.polar_ring(curves.harmonic(k, kind, M), aspect=aspect, angle=e.angle)
+    if fld == "exponent":
+        return curves.superellipse_exponent_derivative(e.radius, exponent=exponent,
+                                                       aspect=aspect, angle=e.angle, samples=M)
+    x = spec.shaped(values).samples - np.asarray(e.center, float)  # aspect: linear stretch
+    a = np.radians(e.angle)
+    y_own = -x[:, 0] * np.sin(a) + x[:, 1] * np.cos(a)  # the stretched own-y coordinate
+    return (y_own / aspect)[:, None] * np.array([-np.sin(a), np.cos(a), 0.0])
 
 
 def surface_options(cfg: GeometryConfig, values: dict[str, float] | None = None) -> dict:
@@ -281,6 +481,57 @@ def load_geometry(path) -> GeometryConfig:
     return parse_geometry(sf.model_sections, sf.source)
 
 
+# Circumferential resolution of the waves around the rings (docs/theory.md, "Meshing fluted
+# walls"): columns (vertices around a row, = elements per band) per wave of the highest
+# harmonic
+ELEMENTS_PER_WAVE = 8
+WAVE_TOL = 1e-4  # a ring's Cartesian Fourier mode counts when above this fraction of its radius
+
+
+def wave_columns(waves: int) -> int:
+    """Columns a mesh needs for ``waves`` waves around: ELEMENTS_PER_WAVE per wave."""
+    return int(ELEMENTS_PER_WAVE * waves)
+
+
+def ring_waves(curve: Curve, top: int) -> int:
+    """The most radial waves around a ring, from its Cartesian spectrum: n - 1 for its highest
+    Fourier mode n (2 <= n <= ``top``, the surface's modes) whose amplitude exceeds WAVE_TOL of
+    its mean radius (a radial harmonic K moves the Cartesian modes K - 1 and K + 1; 0 for a
+    circle, a translated or an elliptic ring, whose only mode is 1)."""
+    x = curve.samples
+    radius = float(np.linalg.norm(x - x.mean(axis=0), axis=1).mean())
+    amp = np.abs(np.fft.rfft(x, axis=0)).max(axis=1) * 2.0 / len(x)
+    n = np.flatnonzero(amp[: top + 1] > WAVE_TOL * radius)
+    n = n[n >= 2]
+    return int(n.max()) - 1 if n.size else 0
+
+
+def study_waves(cfg: GeometryConfig, variables) -> int:
+    """The most waves around any ring of any design of a study: the highest harmonic variable
+    whose bounds allow a non-zero amplitude (counted at amplitude 0 too, so that the mesh is
+    the same for every design), the rings' fixed harmonics, and the spectra of the start
+    rings (with each superellipse exponent variable at its upper bound: the sharpest
+    corners)."""
+    waves, values = 0, variables.values()
+    for v in variables:
+        curve, _, fld = v.name.partition(".")
+        kind, k = harmonic_of(fld)
+        if curve in cfg.curves and kind and (v.lower, v.upper) != (0.0, 0.0):
+            waves = max(waves, k)
+        if curve in cfg.curves and fld == "exponent" and np.isfinite(v.upper):
+            values[v.name] = v.upper
+    top = cfg.harmonic_limit + 1
+    for spec in cfg.curves.values():
+        waves = max([waves, ring_waves(spec.build(values=values), top),
+                     *(k for (_, k), a in spec.harmonics.items() if a != 0.0)])
+    return waves
+
+
+def with_waves(cfg: GeometryConfig, variables) -> GeometryConfig:
+    """``cfg`` with ``mesh.waves`` set to :func:`study_waves` of its design variables."""
+    return replace(cfg, mesh=replace(cfg.mesh, waves=study_waves(cfg, variables)))
+
+
 def grading_for(spec: MeshSpec, surface, *, thickness: float | None = None,
                 extent_extra=(0.0, 0.0), source: str = "mesh"):
     """The boundary grading of ``spec`` on ``surface`` (None: a uniform mesh).
@@ -307,7 +558,28 @@ def layout(spec: MeshSpec, surface, grading=None, *, source: str = "mesh", knots
     """The unsmoothed (u, v) layout of ``spec``; InputError when the counts cannot work.
 
     knots: {key: u} rows the mesh must have exactly at u (increasing u), e.g. the edges of
-    bands; a knot the mesh cannot resolve is an InputError naming its key."""
+    bands; a knot the mesh cannot resolve is an InputError naming its key. The columns
+    resolve ``spec.waves`` waves around (:func:`wave_columns`): a mesh with fewer is laid out
+    again with that many columns and the rows to match (more triangles than asked); explicit
+    ``rows`` or ``columns`` that give fewer are an InputError.
+    """
+    mesh = _layout(spec, surface, grading, source, knots)
+    need = wave_columns(spec.waves)
+    if mesh.n_columns >= need:
+        return mesh
+    if spec.rows is not None or spec.columns is not None:
+        key = "mesh.columns" if spec.columns is not None else "mesh.rows"
+        raise InputError(f"{mesh.n_columns} columns resolve {spec.waves} waves around with "
+                         f"{mesh.n_columns / spec.waves:.3g} elements per wave; the rings need "
+                         f"{need} ({ELEMENTS_PER_WAVE} per wave): raise mesh.columns or drop "
+                         "rows and columns", source=source, key=key)
+    n_triangles = int(np.ceil(spec.n_triangles * (need / mesh.n_columns) ** 2))
+    return _layout(replace(spec, n_triangles=n_triangles, columns=need), surface, grading,
+                   source, knots)
+
+
+def _layout(spec: MeshSpec, surface, grading, source: str, knots):
+    """:func:`layout` without the wave rule."""
     from pdemesh.meshing import KnotError, layout_mesh
 
     knots = knots or {}

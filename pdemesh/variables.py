@@ -57,6 +57,7 @@ class VariableRule:
     positive: bool = False
     scaled: bool = False  # a dimensional quantity (a length in m): scaled by its magnitude
     unit: str = "-"  # SI unit of the value (pdemesh.units shows it in engineering units)
+    minimum: float | None = None  # the smallest valid value (the lower bound may not be below)
 
 
 @dataclass(frozen=True)
@@ -163,6 +164,8 @@ def parse_variables(raw, source: str, rule: Callable[[str], VariableRule], *,
             raise sec.err("start", f"{start:g} lies outside [{lower:g}, {upper:g}]")
         if r.positive and lower <= 0:
             raise sec.err("lower", f"{name} must stay > 0, got lower {lower:g}")
+        if r.minimum is not None and lower < r.minimum:
+            raise sec.err("lower", f"{name} must stay >= {r.minimum:g}, got lower {lower:g}")
         sec.done()
         out.append(Variable(name, lower, upper, start, _power_of_two(start, upper)
                             if r.scaled else 1.0, r.unit))

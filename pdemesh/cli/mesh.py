@@ -8,7 +8,7 @@ from pathlib import Path
 from pdemesh.cli.jsonout import dumps
 from pdemesh.cli.options import positive_int
 from pdemesh.errors import InputError
-from pdemesh.geometry import LAYOUTS, build_design, parse_geometry
+from pdemesh.geometry import LAYOUTS, build_design, parse_geometry, study_waves
 from pdemesh.study.folder import prepare_folder
 from pdemesh.studyfile import read_study_file
 
@@ -36,8 +36,8 @@ def default_out(sf) -> Path:
     return parse_study_section(sf.raw, sf.source)[2]
 
 
-def _start_design(sf, cfg) -> tuple[dict, float | None]:
-    """(start values of the design variables, thinnest wall or None) of a study file.
+def _start_design(sf, cfg) -> tuple:
+    """(design variables, thinnest wall or None) of a study file.
 
     A container study gives both (the wall is what a graded mesh resolves); a geometry-only
     file may still list geometric [[variables]].
@@ -49,9 +49,9 @@ def _start_design(sf, cfg) -> tuple[dict, float | None]:
         from pdemesh.container import parse
 
         c = parse(sf.model_sections, sf.source)
-        return c.variables.values(), c.thinnest_wall()
+        return c.variables, c.thinnest_wall()
     return parse_variables(sf.model_sections.get("variables"), sf.source,
-                           cfg.variable_rule).values(), None
+                           cfg.variable_rule), None
 
 
 def run(args) -> int:
@@ -72,14 +72,14 @@ def run(args) -> int:
         changes["layout"] = args.layout
     if args.sweeps is not None:
         changes["sweeps"] = args.sweeps
-    m = replace(m, **changes)
+    variables, thickness = _start_design(sf, cfg)
+    m = replace(m, waves=study_waves(cfg, variables), **changes)  # columns resolve the waves
     out = Path(args.out) if args.out else default_out(sf)
 
     seconds = {}
     t = time.perf_counter()
-    values, thickness = _start_design(sf, cfg)
     try:
-        surface = build_design(cfg, values).surface
+        surface = build_design(cfg, variables.values()).surface
     except ValueError as exc:
         raise InputError(f"cannot build the surface: {exc}", source=args.study) from None
     seconds["surface"] = time.perf_counter() - t

@@ -19,7 +19,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from pdemesh.errors import InputError, InputWarning
-from pdemesh.geometry import GeometryConfig, MeshSpec, parse_geometry
+from pdemesh.geometry import GeometryConfig, MeshSpec, parse_geometry, with_waves
 from pdemesh.validate import Section
 from pdemesh.variables import VariableRule, Variables, parse_variables
 
@@ -164,7 +164,7 @@ def parse(raw: dict, source: str, mtype: str = "container") -> ContainerConfig:
         raise InputError("use either thickness or thickness_scale, not both", source=source,
                          key="variables")
     _check_thickness(geometry, model, variables, source)
-    return ContainerConfig(geometry, model, variables)
+    return ContainerConfig(with_waves(geometry, variables), model, variables)
 
 
 def load_config(path) -> ContainerConfig:

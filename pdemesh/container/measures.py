@@ -13,6 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from pdemesh.curves import first_crossing
 from pdemesh.errors import GeometryError
 
 QUAD_U = 48  # Gauss-Legendre points along u (volume, areas): spectrally converged, see tests
@@ -30,7 +31,8 @@ class Measures:
 def measure(surface, p0, p1) -> Measures:
     """Volume and areas of the container from the continuous surface (Gauss x trapezoid).
 
-    Raises GeometryError when the wall folds (normal flips), is singular or reaches the axis.
+    Raises GeometryError when the wall folds (normal flips), is singular, crosses itself
+    (a ring, seen from above) or reaches the axis.
     """
     xg, wg = np.polynomial.legendre.leggauss(QUAD_U)
     u = 0.5 * (xg + 1.0)
@@ -40,6 +42,7 @@ def measure(surface, p0, p1) -> Measures:
     full = surface.evaluate_grid(np.r_[0.0, u, 1.0], v, derivatives=True)
     n_full = np.cross(full.Xu, full.Xv)  # (nu + 2, nv, 3), boundary rows included for checks
     check_regular(n_full, np.r_[0.0, u, 1.0])
+    check_rings(full.X, np.r_[0.0, u, 1.0])
     X = full.X[1:-1]
     n = n_full[1:-1]
     A_rim, A_base = p1.projected_area(), p0.projected_area()
@@ -69,3 +72,18 @@ def check_regular(n: np.ndarray, u: np.ndarray) -> None:
         i = np.unravel_index(np.argmin(along), along.shape)[0] if along.min() < 0 else \
             np.unravel_index(np.argmin(around), around.shape)[0]
         raise GeometryError(f"the wall folds over itself near u = {u[i]:.3f}")
+
+
+RING_STEP = 4  # every RING_STEP-th quadrature ring (and the rim) is tested for self-crossing
+
+
+def check_rings(X: np.ndarray, u: np.ndarray) -> None:
+    """GeometryError where a ring of the wall X (nu, nv, 3), projected on the xy-plane,
+    crosses itself: the wall passes through itself (deep flutes whose crests overlap; a
+    harmonic larger than the radius). Rings whose polygon is simple, as every star-shaped
+    section is, pass."""
+    for i in [*range(0, len(u), RING_STEP), len(u) - 1]:
+        hit = first_crossing(X[i, :, :2])
+        if hit is not None:
+            raise GeometryError(f"the wall crosses itself near u = {u[i]:.3f} (its ring there "
+                                "intersects itself)")

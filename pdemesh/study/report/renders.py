@@ -33,19 +33,26 @@ def profiles(doc: Document, meta: dict, designs: list[tuple[str, list[float]]]) 
     plt = pyplot()
     fig, ax = plt.subplots(figsize=(6.5, 6.0), layout="constrained")
     for k, (label, x) in enumerate(designs):
-        _, r, z = model.meridian(np.asarray(x, float))
+        _, r, z = model.meridian(np.asarray(x, float), n_around=256)
         ax.plot(1e3 * r.mean(axis=1), 1e3 * z.mean(axis=1), color=f"C{k}", lw=2, label=label)
         if np.ptp(r, axis=1).max() > 1e-3 * r.max():  # not axisymmetric: show the envelope
             ax.fill_betweenx(1e3 * z.mean(axis=1), 1e3 * r.min(axis=1), 1e3 * r.max(axis=1),
                              color=f"C{k}", alpha=0.2)
+            # and the two meridians through the widest and the narrowest section (a flute's
+            # crest and trough): v columns of the largest and smallest mean radius
+            mean_r = r.mean(axis=0)
+            for j, style in ((int(np.argmax(mean_r)), "--"), (int(np.argmin(mean_r)), ":")):
+                ax.plot(1e3 * r[:, j], 1e3 * z[:, j], color=f"C{k}", lw=1, ls=style,
+                        label=f"{label}, v = {360 * j / r.shape[1]:.0f}°")
     ax.set(xlabel="radius r [mm]", ylabel="height z [mm]", title="meridian profile")
     ax.set_xlim(0.0, None)
     ax.set_aspect("equal")
     ax.grid(alpha=0.3)
     ax.legend()
     doc.figure(fig, f"Wall profile r(z) of the {' and the '.join(d[0] for d in designs)} "
-               "design (mean over the circumference; a band where the wall is not "
-               "axisymmetric)", "profile", "fig-profile")
+               "design (mean over the circumference; where the wall is not axisymmetric, "
+               "a band from its narrowest to its widest radius and the meridians of its "
+               "widest and narrowest sections)", "profile", "fig-profile")
 
 
 def renders(doc: Document, meta: dict, designs: list[tuple[str, list[float]]]) -> None:
