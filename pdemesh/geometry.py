@@ -484,7 +484,7 @@ def load_geometry(path) -> GeometryConfig:
 # Circumferential resolution of the waves around the rings (docs/theory.md, "Meshing fluted
 # walls"): columns (vertices around a row, = elements per band) per wave of the highest
 # harmonic
-ELEMENTS_PER_WAVE = 8
+ELEMENTS_PER_WAVE = 10
 WAVE_TOL = 1e-4  # a ring's Cartesian Fourier mode counts when above this fraction of its radius
 
 

@@ -25,7 +25,7 @@ from pdemesh.geometry import (
     study_waves,
 )
 from pdemesh.studyfile import read_study_file
-from pdemesh.verification.flutes import fluted_config
+from pdemesh.verification.flutes import convergence, fluted_config
 
 ROOT = Path(__file__).resolve().parents[1]
 STUDY = ROOT / "studies" / "container.toml"
@@ -51,7 +51,7 @@ def _var(name, start, lower=-3e-3, upper=3e-3):
 
 FREEFORM = dict(
     variables=[_var("d1.cos.6", 1e-3), _var("c0.sin.3", 1.5e-3), _var("d0.cos.9", -5e-4),
-               _var("p1.cos.4", 6e-4), _var("c1.sin.5", 0.0),
+               _var("p1.cos.4", 6e-4), _var("c1.sin.5", 0.0), _var("p0.sin.5", 3e-4),
                {"name": "p0.exponent", "lower": 2.0, "upper": 6.0, "start": 3.0},
                {"name": "p0.aspect", "lower": 0.8, "upper": 1.1, "start": 0.9}],
     curves_={"p0": {"shape": "superellipse", "radius": 0.024, "exponent": 3.0}},
@@ -76,7 +76,7 @@ def test_harmonic_is_radial_about_the_centroid():
     assert np.allclose(np.arctan2(d1[:, 1], d1[:, 0]) % (2 * np.pi), v, atol=1e-13)
 
 
-@pytest.mark.parametrize("name", ["d1.cos.6", "c0.sin.3", "p0.exponent", "p0.aspect",
+@pytest.mark.parametrize("name", ["d1.cos.6", "c0.sin.3", "p0.exponent", "p0.aspect", "p0.sin.5",
                                   "p1.cos.4", "d0.scale_r", "d1.rot_z", "c1.dx", "p0.rot_x"])
 def test_curve_sample_derivative_against_finite_differences(name):
     raw = _raw(**FREEFORM)
@@ -244,7 +244,7 @@ def test_report_profile_shows_the_meridians_of_a_fluted_wall(tmp_path, monkeypat
     from pdemesh.study.report import renders
     from pdemesh.study.report.document import Document
 
-    model = ContainerModel(fluted_config(6, 2e-3, rows=12, columns=48))
+    model = ContainerModel(fluted_config(6, 2e-3, rows=12, columns=60))
     monkeypatch.setattr(renders, "_model", lambda meta: model)
     doc = Document(tmp_path)
     renders.profiles(doc, {}, [("start", list(model.x0))])
@@ -255,3 +255,15 @@ def test_report_profile_shows_the_meridians_of_a_fluted_wall(tmp_path, monkeypat
     # the nearest of the 256 columns (a wave is 42.7 columns: within 1/3 column)
     assert (crest * 6) % 256 == 0
     assert abs((6 * trough / 256 - 0.5) % 1.0) * 256 / 6 <= 1 / 3 + 1e-9
+
+
+def test_ten_elements_per_wave_keep_a_fluted_wall_within_one_percent():
+    """The reference check behind ELEMENTS_PER_WAVE (docs/theory.md, "Meshing fluted
+    walls"): deep flutes along the whole wall (K = 12, a = 0.33, 1 mm on the four derivative
+    rings), E = 10 against E = 16 (which is within 0.07 % of E = 24 on both). About 20 s."""
+    assert ELEMENTS_PER_WAVE == 10
+    coarse, fine = convergence(12, 1e-3, (10, 16), a=0.33)
+    assert coarse["min_alpha"] >= 0.9 and fine["min_alpha"] >= 0.9
+    # measured -0.33 % and -0.61 %: the 1 % of the rule
+    assert abs(coarse["dev_buckling_factor"]) <= 0.01
+    assert abs(coarse["dev_stress"]) <= 0.01
