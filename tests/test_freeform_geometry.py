@@ -267,3 +267,37 @@ def test_ten_elements_per_wave_keep_a_fluted_wall_within_one_percent():
     # measured -0.33 % and -0.61 %: the 1 % of the rule
     assert abs(coarse["dev_buckling_factor"]) <= 0.01
     assert abs(coarse["dev_stress"]) <= 0.01
+
+
+@pytest.mark.parametrize("name", ["d1.cos.6", "p0.exponent", "c0.scale_r"])
+def test_wall_derivative_from_the_ring_derivative(name):
+    """The hook for exact gradients: the surface is linear in the six rings' samples, so the
+    PDE surface of the ring derivative (the other rings zero) is dX/d(variable)."""
+    from pdemesh.geometry import CURVE_NAMES, surface_options
+    from pdemesh.surface import PDESurface
+
+    cfg = parse(_raw(**FREEFORM), str(STUDY))
+    values = cfg.variables.values()
+    curve, ds = curve_sample_derivative(cfg.geometry, values, name)
+    rings = [ds if n == curve else np.zeros_like(ds) for n in CURVE_NAMES]
+    dX = PDESurface.from_samples(*rings, **surface_options(cfg.geometry, values))
+    u, v = np.linspace(0, 1, 7), np.linspace(0, 2 * np.pi, 13)
+    h = 1e-6 * max(1.0, abs(values[name]))
+    X = [build_design(cfg.geometry, {**values, name: values[name] + s}).surface.evaluate_grid(
+        u, v) for s in (h, -h)]
+    fd = (X[0] - X[1]) / (2 * h)
+    exact = dX.evaluate_grid(u, v)
+    # central differences of an affine map: round-off 1e-16 m / 1e-6 (the exponent: O(h^2))
+    assert np.abs(fd - exact).max() <= 1e-8 * np.abs(exact).max()
+
+
+def test_the_fluted_geometry_study_meshes_its_shortest_wave():
+    from pdemesh.container.config import load_config
+
+    cfg = load_config(ROOT / "studies" / "fluted-cup-geometry.toml")
+    harmonics = [v for v in cfg.variables if ".cos." in v.name or ".sin." in v.name]
+    assert len(harmonics) == 24 and len(cfg.variables) == 30 and cfg.mesh.waves == 12
+    d = build_design(cfg.geometry, cfg.variables.values())
+    mesh = build_mesh(cfg.mesh, d.surface, thickness=cfg.thinnest_wall())
+    assert mesh.n_columns == 12 * ELEMENTS_PER_WAVE  # 16000 triangles alone give 114
+    assert mesh.alpha().min() >= 0.9  # issue 27: min alpha on fluted walls, default smoothing
