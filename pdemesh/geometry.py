@@ -124,7 +124,7 @@ def harmonic_of(name: str, prefix: str = "") -> tuple[str | None, int]:
     if not name.startswith(prefix):
         return None, 0
     kind, _, k = name[len(prefix):].partition(".")
-    if kind in HARMONIC_KINDS and k.isdigit():
+    if kind in HARMONIC_KINDS and k.isdigit() and str(int(k)) == k:  # no "cos.012"
         return kind, int(k)
     return None, 0
 
@@ -485,7 +485,9 @@ def load_geometry(path) -> GeometryConfig:
 # walls"): columns (vertices around a row, = elements per band) per wave of the highest
 # harmonic
 ELEMENTS_PER_WAVE = 10
-WAVE_TOL = 1e-4  # a ring's Cartesian Fourier mode counts when above this fraction of its radius
+# a ring's Cartesian Fourier mode counts when above this fraction of its radius: 2.4 um on the
+# cup's 24 mm base, about 1 % of the thinnest wall (0.05 mm), a shape error no stress sees
+WAVE_TOL = 1e-4
 
 
 def wave_columns(waves: int) -> int:
