@@ -291,13 +291,20 @@ def test_wall_derivative_from_the_ring_derivative(name):
     assert np.abs(fd - exact).max() <= 1e-8 * np.abs(exact).max()
 
 
-def test_the_fluted_geometry_study_meshes_its_shortest_wave():
+def test_the_fluted_geometry_study_meshes_its_shortest_wave(tmp_path):
+    """`pdemesh mesh studies/fluted-cup-geometry.toml`: 24 harmonic variables (30 in all),
+    harmonic 12 sets 120 columns (16000 triangles alone give 114), min alpha >= 0.9."""
+    import json
+
     from pdemesh.container.config import load_config
 
     cfg = load_config(ROOT / "studies" / "fluted-cup-geometry.toml")
     harmonics = [v for v in cfg.variables if ".cos." in v.name or ".sin." in v.name]
     assert len(harmonics) == 24 and len(cfg.variables) == 30 and cfg.mesh.waves == 12
-    d = build_design(cfg.geometry, cfg.variables.values())
-    mesh = build_mesh(cfg.mesh, d.surface, thickness=cfg.thinnest_wall())
-    assert mesh.n_columns == 12 * ELEMENTS_PER_WAVE  # 16000 triangles alone give 114
-    assert mesh.alpha().min() >= 0.9  # issue 27: min alpha on fluted walls, default smoothing
+    r = subprocess.run([sys.executable, "-m", "pdemesh.cli", "mesh",
+                        "studies/fluted-cup-geometry.toml", "--out", str(tmp_path), "--json",
+                        "--no-render"], capture_output=True, text=True, timeout=300, cwd=ROOT)
+    assert r.returncode == 0, r.stderr
+    s = json.loads(r.stdout)
+    assert s["waves"] == 12 and s["n_columns"] == 12 * ELEMENTS_PER_WAVE
+    assert s["alpha_min"] >= 0.9 and s["inverted"] == 0  # issue 27: fluted walls, default smoothing

@@ -112,6 +112,7 @@ def run(args) -> int:
         "alpha_mean_initial": before["alpha_mean"],
         "share_below_0.6_initial": before["share_below"],
         "inverted": after["inverted"], "seconds": seconds,
+        "n_columns": int(mesh.n_columns), "waves": int(m.waves),
         "vtu": str(vtu), "png": str(png) if png else None,
     }
     if args.json:
@@ -129,6 +130,9 @@ def print_summary(s: dict) -> None:
         print(f"{label:>22} {s['alpha_min' + suffix]:8.4f} {s['alpha_p01' + suffix]:8.4f} "
               f"{s['alpha_mean' + suffix]:8.4f} {100 * s['share_below_0.6' + suffix]:7.2f}%")
     print(f"inverted triangles: {s['inverted']}")
+    if s["waves"]:
+        print(f"columns around: {s['n_columns']} for the rings' {s['waves']} waves "
+              f"({s['n_columns'] / s['waves']:.3g} elements per wave)")
     print("seconds: " + ", ".join(f"{k} {v:.3f}" for k, v in s["seconds"].items()))
     print(f"wrote {s['vtu']}" + (f" and {s['png']}" if s["png"] else ""))
 
