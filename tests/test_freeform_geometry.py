@@ -257,10 +257,11 @@ def test_report_profile_shows_the_meridians_of_a_fluted_wall(tmp_path, monkeypat
     assert abs((6 * trough / 256 - 0.5) % 1.0) * 256 / 6 <= 1 / 3 + 1e-9
 
 
+@pytest.mark.slow  # 20-40 s: two graded meshes of 16k and 28k triangles with buckling
 def test_ten_elements_per_wave_keep_a_fluted_wall_within_one_percent():
     """The reference check behind ELEMENTS_PER_WAVE (docs/theory.md, "Meshing fluted
     walls"): deep flutes along the whole wall (K = 12, a = 0.33, 1 mm on the four derivative
-    rings), E = 10 against E = 16 (which is within 0.07 % of E = 24 on both). About 20 s."""
+    rings), E = 10 against E = 16 (which is within 0.07 % of E = 24 on both)."""
     assert ELEMENTS_PER_WAVE == 10
     coarse, fine = convergence(12, 1e-3, (10, 16), a=0.33)
     assert coarse["min_alpha"] >= 0.9 and fine["min_alpha"] >= 0.9
