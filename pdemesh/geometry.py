@@ -244,7 +244,8 @@ class Design:
 def parse_geometry(raw: dict, source: str) -> GeometryConfig:
     """Validate the [surface], [curves.*] and [mesh] sections of a (merged) study file."""
     surface = _parse_surface(Section(raw.get("surface"), "surface", source))
-    curve_specs = _parse_curves(raw.get("curves"), source, surface.samples)
+    modes = surface.modes if surface.modes is not None else (surface.samples - 1) // 2
+    curve_specs = _parse_curves(raw.get("curves"), source, surface.samples, modes - 1)
     mesh = parse_mesh(Section(raw.get("mesh"), "mesh", source))
     return GeometryConfig(source, surface, curve_specs, mesh)
 
@@ -269,18 +270,19 @@ def _scalar_or_pair(sec: Section, key: str) -> tuple[float, float]:
     return x, x
 
 
-def _parse_curves(raw, source: str, samples: int) -> dict[str, CurveSpec]:
+def _parse_curves(raw, source: str, samples: int, top: int) -> dict[str, CurveSpec]:
     sec = Section(raw, "curves", source)
     out = {}
     for name in CURVE_NAMES:
         if name not in sec.raw:
             raise sec.err(name, "missing (a study needs the six curves p0 d0 c0 p1 d1 c1)")
-        out[name] = _parse_curve(sec.table(name), name, samples)
+        out[name] = _parse_curve(sec.table(name), name, samples, top)
     sec.done()
     return out
 
 
-def _parse_curve(sec: Section, name: str, samples: int) -> CurveSpec:
+def _parse_curve(sec: Section, name: str, samples: int, top: int) -> CurveSpec:
+    """One [curves.NAME] table; ``top``: the highest radial harmonic the surface keeps."""
     shape = sec.choice("shape", SHAPES, "circle")
     center = sec.numbers("center", 3, (0.0, 0.0, 0.0))
     try:
@@ -314,7 +316,7 @@ def _parse_curve(sec: Section, name: str, samples: int) -> CurveSpec:
     for key in Transform.field_names():
         if sec.has(key):
             values[key] = sec.finite(key, None)
-    harmonics = _harmonics(sec, (samples - 1) // 2 - 1)
+    harmonics = _harmonics(sec, top)
     spec = CurveSpec(name, curve, Transform(**values), harmonics,
                      sup if shape == "superellipse" else None)
     if harmonics and spec.superellipse is None:
