@@ -309,3 +309,18 @@ def test_the_fluted_geometry_study_meshes_its_shortest_wave(tmp_path):
     s = json.loads(r.stdout)
     assert s["waves"] == 12 and s["n_columns"] == 12 * ELEMENTS_PER_WAVE
     assert s["alpha_min"] >= 0.9 and s["inverted"] == 0  # issue 27: fluted walls, default smoothing
+
+
+def test_native_and_calculix_buckle_a_fluted_cup_alike(ccx):
+    """Issue 27 acceptance: native against CalculiX (S6) buckling of a fluted cup within 5 %:
+    K = 6 flutes along the wall (a = 0.66, 1 mm on the four derivative rings), 10 elements per
+    wave, 1680 triangles. Measured: 4.855 against 4.862 (-0.15 %), max shear -2.5 %; the deep
+    K = 12 flutes (a = 0.33, 30 rows x 120 columns): 6.908 against 6.970 (-0.9 %)."""
+    from pdemesh.container.model import ContainerModel
+
+    model = ContainerModel(fluted_config(6, 1e-3, rows=15, columns=60, a=0.66))
+    native = model.analyse(model.x0).info
+    calculix = model.analyse(model.x0, backend="calculix").info
+    assert abs(native["buckling_factor"] / calculix["buckling_factor"] - 1.0) <= 0.05
+    # the max shear of the linear state: 2.5 % apart here, 3.8 % on the plain cup (30 rows)
+    assert abs(native["stress"] / calculix["stress"] - 1.0) <= 0.05
