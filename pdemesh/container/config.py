@@ -24,7 +24,7 @@ import numpy as np
 from pdemesh.container.forming import FormingSpec
 from pdemesh.container.profile import ProfileSpec
 from pdemesh.errors import InputError, InputWarning
-from pdemesh.geometry import GeometryConfig, MeshSpec, parse_geometry
+from pdemesh.geometry import GeometryConfig, MeshSpec, parse_geometry, with_waves
 from pdemesh.validate import Section
 from pdemesh.variables import VariableRule, Variables, parse_variables
 
@@ -216,7 +216,7 @@ def parse(raw: dict, source: str, mtype: str = "container") -> ContainerConfig:
                          "thickness/thickness_scale",
                          source=source, key="variables")
     _check_thickness(geometry, model, variables, source)
-    return ContainerConfig(geometry, model, variables)
+    return ContainerConfig(with_waves(geometry, variables), model, variables)
 
 
 def load_config(path) -> ContainerConfig:
