@@ -324,3 +324,22 @@ def test_native_and_calculix_buckle_a_fluted_cup_alike(ccx):
     assert abs(native["buckling_factor"] / calculix["buckling_factor"] - 1.0) <= 0.05
     # the max shear of the linear state: 2.5 % apart here, 3.8 % on the plain cup (30 rows)
     assert abs(native["stress"] / calculix["stress"] - 1.0) <= 0.05
+
+
+def test_the_memory_guard_counts_the_columns_the_waves_add(monkeypatch):
+    """The guard first estimates the triangles asked for, then the mesh as built: the wave
+    rule may add columns (here 12000 asked, about 14000 built for harmonic 14), and a machine
+    that holds the first but not the second refuses the model in one line."""
+    from pdemesh.container import ContainerModel, resources
+
+    raw = _raw([_var(f"{r}.cos.14", 2e-3) for r in ("d0", "c0", "d1", "c1")])
+    raw["mesh"] = {**raw["mesh"], "n_triangles": 12000}
+    cfg = parse(raw, str(STUDY))
+    model = ContainerModel(cfg)
+    built = model.base_mesh.n_triangles
+    assert built > 12000
+    assert model.resources == resources.estimate(built)
+    between = 0.5 * (resources.estimate(12000)["bytes"] + resources.estimate(built)["bytes"])
+    monkeypatch.setattr(resources, "free_memory", lambda: between)
+    with pytest.raises(InputError, match=f"a mesh of {built} triangles"):
+        ContainerModel(cfg)

@@ -23,7 +23,7 @@ wall is still logged as ``max_shear``).
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -110,6 +110,12 @@ class ContainerModel(Model):
         except GeometryError as exc:
             raise InputError(f"the start design is not a valid container: {exc}",
                              source=cfg.source, key="variables") from None
+        if self.base_mesh.n_triangles > resources.triangles_of(self.mesh_spec):
+            # the wave rule laid out more columns than asked (geometry.layout): guard the
+            # mesh as built
+            self.resources = resources.guard(replace(
+                self.mesh_spec, n_triangles=self.base_mesh.n_triangles, rows=None,
+                columns=None), cfg.source)
         self.band_rows = dict(zip(edges, self.base_mesh.knot_rows, strict=True))
         self.bands = bands.masks(self.base_mesh, self.band_rows)  # name -> element mask
         # what FD probes reuse from their base point: modes and factorised stiffness; the tag
@@ -468,7 +474,7 @@ class ContainerModel(Model):
 
     def certificate_estimate(self, calculix: bool = True) -> dict:
         """Seconds and the finest mesh's peak bytes of :meth:`certificate` (its defaults)."""
-        return resources.certificate_estimate(resources.triangles_of(self.mesh_spec), calculix)
+        return resources.certificate_estimate(self.base_mesh.n_triangles, calculix)
 
     def certificate(self, x, **options):
         """The convergence certificate of design x (:mod:`pdemesh.container.certificate`)."""
