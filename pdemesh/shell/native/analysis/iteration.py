@@ -44,15 +44,19 @@ class NewtonOutcome:
     residuals: list[float]
 
 
-def iterate(problem, state, rule, options: Newton, ref: float) -> NewtonOutcome:
+def iterate(problem, state, rule, options: Newton, ref) -> NewtonOutcome:
     """Newton-Raphson on ``problem`` from ``state`` with the correction ``rule`` (an object
     with ``lam``, the load factor of the residual, and ``correction(state, r) -> du``, which
     may raise :class:`CorrectionFailed` and may move ``lam``; optionally ``note()``, text for
     the no-convergence message); tol and max_iterations of ``options``; ``ref`` > 0 the
-    residual's reference norm."""
+    residual's reference norm, or a callable ``ref(state, lam)`` giving it at each iterate
+    (a displacement-driven problem measures its residual against its support forces)."""
     hist: list[float] = []
+    scale = ref if callable(ref) else None
     for it in range(options.max_iterations + 1):
         r = problem.residual(state, rule.lam)
+        if scale is not None:
+            ref = scale(state, rule.lam)
         rn = float(np.linalg.norm(r))
         hist.append(rn / ref)
         if not np.isfinite(rn):
