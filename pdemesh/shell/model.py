@@ -11,12 +11,50 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from pdemesh.errors import ShellConvergenceError  # noqa: F401 - re-exported
+from pdemesh.errors import InputError, ShellConvergenceError  # noqa: F401 - re-exported
 
 if TYPE_CHECKING:
     import pandas as pd
 
 DOF_PER_NODE = 6
+LATERAL = ("free", "held")
+
+
+@dataclass(frozen=True)
+class Platen:
+    """A rigid platen: its ``nodes`` move together by ``travel`` (m) along ``direction``.
+
+    direction  (3,) vector (normalised here), the way the platen moves into the part
+    travel     its displacement along ``direction`` (m, >= 0: a platen presses, it never
+               pulls); 0 holds the nodes there (a stationary platen, a support whose force
+               is still reported)
+    lateral    "free": the nodes slide freely in the platen's plane (frictionless contact);
+               "held": they do not move in that plane (a platen glued to the part)
+    Rotations of the nodes stay free. The platen's force (``ShellResult.platen_forces``) is
+    the force it exerts on the part along ``direction`` (N, positive when it pushes).
+    """
+
+    nodes: tuple
+    direction: tuple
+    travel: float = 0.0
+    lateral: str = "free"
+
+    def __post_init__(self):
+        nodes = np.unique(np.asarray(self.nodes, dtype=np.int64).ravel())
+        d = np.asarray(self.direction, dtype=float).reshape(-1)
+        if not len(nodes):
+            raise InputError("Platen: no nodes")
+        if d.shape != (3,) or not np.isfinite(d).all() or not np.linalg.norm(d) > 0:
+            raise InputError(f"Platen: direction must be a non-zero 3-vector, got {self.direction}")
+        if not np.isfinite(self.travel) or self.travel < 0:
+            raise InputError(f"Platen: travel must be >= 0 along its direction (a platen "
+                             f"presses), got {self.travel}")
+        if self.lateral not in LATERAL:
+            raise InputError(f"Platen: lateral must be one of {', '.join(LATERAL)}, got "
+                             f"{self.lateral!r}")
+        object.__setattr__(self, "nodes", tuple(int(n) for n in nodes))
+        object.__setattr__(self, "direction", tuple(float(v) for v in d / np.linalg.norm(d)))
+        object.__setattr__(self, "travel", float(self.travel))
 
 
 @dataclass(frozen=True)
@@ -66,6 +104,10 @@ class ShellModel:
     loads      (n, 6) float array of nodal forces (N) and moments (N m)
     midside    optional (m, 3, 3) coordinates of mid-side nodes of edges (0-1, 1-2, 2-0) for
                quadratic elements (CalculiX S6); default the straight-edge midpoints
+    platens    rigid platens (:class:`Platen`); their nodes may hold no fixed translation
+    pressure   optional dead pressure per element (Pa, float or (m,)), positive along the
+               element normal (counter-clockwise node order); ``pressure_loads`` gives its
+               nodal forces, which every analysis adds to ``loads``
     """
 
     nodes: np.ndarray
@@ -75,6 +117,8 @@ class ShellModel:
     fixed: np.ndarray = field(default_factory=lambda: np.zeros((0, 2), dtype=int))
     loads: np.ndarray | None = None
     midside: np.ndarray | None = None
+    platens: tuple = ()
+    pressure: float | np.ndarray | None = None
 
     def __post_init__(self):
         self.nodes = np.ascontiguousarray(self.nodes, dtype=float)
@@ -108,6 +152,31 @@ class ShellModel:
             self.midside = np.asarray(self.midside, dtype=float)
             if self.midside.shape != (len(self.triangles), 3, 3):
                 raise ValueError("ShellModel: midside must be (m, 3, 3)")
+        self._check_platens()
+        if self.pressure is not None:
+            p = np.asarray(self.pressure, dtype=float)
+            if p.ndim not in (0, 1) or (p.ndim == 1 and len(p) != len(self.triangles)) \
+                    or not np.isfinite(p).all():
+                raise ValueError("ShellModel: pressure must be a finite float or an (m,) array")
+
+    def _check_platens(self):
+        self.platens = tuple(self.platens)
+        seen: set[int] = set()
+        held = set(self.fixed[self.fixed[:, 1] < 3, 0].tolist())
+        for i, p in enumerate(self.platens):
+            if not isinstance(p, Platen):
+                raise TypeError(f"ShellModel: platens[{i}] is not a Platen")
+            nodes = np.asarray(p.nodes)
+            if nodes.max() >= self.n_nodes:
+                raise InputError(f"ShellModel: platen {i} names node {nodes.max()}, the mesh "
+                                 f"has {self.n_nodes}")
+            both = held.intersection(p.nodes)
+            if both:
+                raise InputError(f"ShellModel: platen {i} is on {len(both)} node(s) that are "
+                                 f"also fixed in translation (e.g. node {min(both)})")
+            if seen.intersection(p.nodes):
+                raise InputError(f"ShellModel: platen {i} shares nodes with another platen")
+            seen.update(p.nodes)
 
     @property
     def n_nodes(self) -> int:
@@ -120,6 +189,25 @@ class ShellModel:
     def element_thickness(self) -> np.ndarray:
         """(m,) thickness per element (m)."""
         return np.broadcast_to(np.asarray(self.thickness, dtype=float), (self.n_elements,)).copy()
+
+    def pressure_loads(self) -> np.ndarray:
+        """(n, 6) nodal forces of ``pressure`` on the flat elements: p A n / 3 to each node
+        (the consistent load of a constant pressure with linear shape functions), n the unit
+        normal of the counter-clockwise triangle; zero without pressure."""
+        loads = np.zeros((self.n_nodes, DOF_PER_NODE))
+        if self.pressure is None:
+            return loads
+        p = self.nodes[self.triangles]
+        an = 0.5 * np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])  # area times unit normal
+        fe = np.broadcast_to(np.asarray(self.pressure, dtype=float), (self.n_elements,))
+        fn = (fe[:, None] * an) / 3.0
+        for a in range(3):
+            np.add.at(loads[:, :3], self.triangles[:, a], fn)
+        return loads
+
+    def total_loads(self) -> np.ndarray:
+        """(n, 6) the reference load of an analysis: ``loads`` plus the pressure's forces."""
+        return self.loads if self.pressure is None else self.loads + self.pressure_loads()
 
     def fixed_dofs(self) -> np.ndarray:
         """Sorted unique global dof indices (node * 6 + dof) held at zero."""
@@ -163,6 +251,10 @@ class ShellResult:
     # of the load factor along it (None: it never decreases, always so under load control)
     path: pd.DataFrame | None = None
     limit_load_factor: float | None = None
+    # (k,) force of each platen along its direction (N, positive pushing); None: no platens.
+    # With platens ``path`` adds ``travel`` (m, of the first platen), ``force`` (N, the first
+    # platen) and ``force_1``, ... for the others.
+    platen_forces: np.ndarray | None = None
 
     @property
     def max_von_mises(self) -> float:
@@ -261,3 +353,22 @@ def line_load(nodes: np.ndarray, polyline: np.ndarray, force_per_length, *, clos
     np.add.at(loads[:, :3], a, 0.5 * seg[:, None] * q)
     np.add.at(loads[:, :3], b, 0.5 * seg[:, None] * q)
     return loads
+
+
+GRAVITY = 9.81  # m/s^2, standard gravity rounded as the kit's container inputs use it
+
+
+def hydrostatic_pressure(nodes: np.ndarray, triangles: np.ndarray, *, density: float,
+                         level: float, up=(0.0, 0.0, 1.0), g: float = GRAVITY,
+                         sign: float = 1.0) -> np.ndarray:
+    """(m,) hydrostatic pressure of a liquid per element (Pa): sign rho g (level - h), h the
+    height of the element's centroid along ``up`` (m), zero above the free surface ``level``
+    (m). density in kg/m^3. ``sign`` +1 when the liquid lies on the side opposite to the
+    element normal (so that it pushes along the normal, ``ShellModel.pressure``'s sign), -1
+    when the normals point into the liquid."""
+    if not (density >= 0 and np.isfinite(level) and g >= 0):
+        raise ValueError("hydrostatic_pressure: density and g must be >= 0, level finite")
+    up = np.asarray(up, dtype=float)
+    up = up / np.linalg.norm(up)
+    h = np.asarray(nodes, dtype=float)[np.asarray(triangles)].mean(axis=1) @ up
+    return float(sign) * density * g * np.maximum(level - h, 0.0)

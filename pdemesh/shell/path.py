@@ -55,6 +55,7 @@ def row(load_factor: float, displacement: np.ndarray, track, iterations: int = 0
 def frame(rows: list[dict], track) -> pd.DataFrame:
     """The path DataFrame (columns in the documented order, also when there are no rows)."""
     cols = ["load_factor", "max_displacement", "iterations"] + [column(n, d) for n, d in track]
+    cols += [k for k in (rows[0] if rows else {}) if k not in cols]  # e.g. travel, force
     return pd.DataFrame(rows, columns=cols)
 
 

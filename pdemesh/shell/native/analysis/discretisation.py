@@ -4,7 +4,10 @@ One job: from a ``ShellModel`` and a :class:`~pdemesh.shell.options.Section`, th
 operators (``ShellElements``), the free dofs, the assembler and the layered section, which the
 linear, nonlinear, pre-buckling and buckling analyses all start from (docs/architecture.md,
 "Modules, one job each"). Free dofs are the model's dofs not in ``model.fixed_dofs()``, in
-increasing global order; units SI.
+increasing global order; units SI. A model with platens adds their reduction u = T q + lam g
+(``platens.Reduction``): the analyses then solve for q, through :meth:`Discretisation.restrict`,
+:meth:`~Discretisation.extend` and :meth:`~Discretisation.reduce_upper`, which without platens
+are the plain free-dof selections.
 """
 
 from __future__ import annotations
@@ -15,6 +18,7 @@ from pdemesh.shell.model import DOF_PER_NODE, ShellModel
 from pdemesh.shell.native.algebra.assembly import Assembler
 from pdemesh.shell.native.elements.element import ShellElements
 from pdemesh.shell.native.elements.frames import GAUSS_W
+from pdemesh.shell.native.analysis.platens import Reduction
 from pdemesh.shell.native.material.section import LayeredSection
 from pdemesh.shell.options import Section
 
@@ -27,11 +31,13 @@ class Discretisation:
     ``el`` ShellElements; ``ndof`` all dofs; ``fixed`` the held dofs; ``free_mask`` (ndof,)
     and ``free`` (the free dof numbers); ``asm`` the Assembler; ``sec`` the LayeredSection
     (``section.layers`` layers by ``section.thickness_rule``); ``f_full`` (ndof,) the
-    reference loads ``model.loads`` flattened.
+    reference loads ``model.total_loads()`` flattened (nodal loads and pressure).
+    ``reduction``: the platens' ``Reduction`` (``platens``: "travel" or "force" control), or
+    None without platens; ``n_unknowns`` the size of the solved system.
     """
 
     def __init__(self, model: ShellModel, section: Section | None = None, *,
-                 allow_split: bool = False):
+                 allow_split: bool = False, platens: str = "travel"):
         section = Section() if section is None else section
         self.model, self.section = model, section
         split = model.material.plastic and section.higher_order == "split"
@@ -47,7 +53,37 @@ class Discretisation:
         self.asm = Assembler(self.el.dofs, self.free, self.ndof)
         self.sec = LayeredSection(model.material, self.el.t, len(GAUSS_W), section.layers,
                                   section.thickness_rule)
-        self.f_full = model.loads.reshape(-1).copy()
+        self.f_full = model.total_loads().reshape(-1).copy()
+        self.reduction = Reduction(model, self.fixed, platens) if model.platens else None
+        self.n_unknowns = len(self.free) if self.reduction is None else self.reduction.nq
+
+    def restrict(self, v: np.ndarray) -> np.ndarray:
+        """The unknowns' part of a vector on all dofs: v[free], or T^T v with platens."""
+        return v[self.free] if self.reduction is None else self.reduction.restrict(v)
+
+    def extend(self, q: np.ndarray) -> np.ndarray:
+        """(ndof,) all dofs of a vector of unknowns (zero at the fixed dofs; with platens T q,
+        without the prescribed travel)."""
+        if self.reduction is not None:
+            return self.reduction.extend(q)
+        u = np.zeros(self.ndof)
+        u[self.free] = q
+        return u
+
+    def reduce_upper(self, U):
+        """The unknowns' upper triangle (CSR, sorted) of a matrix given by its upper triangle U
+        on all dofs (``Assembler.upper``): U[free][:, free], or that of T^T K T."""
+        if self.reduction is not None:
+            return self.reduction.reduce_upper(U)
+        Uf = U[self.free][:, self.free]
+        Uf.sort_indices()
+        return Uf
+
+    def ref_load(self) -> np.ndarray:
+        """The unknowns' reference load: restrict(f_full), plus the unit platen forces under
+        "force" control."""
+        f = self.restrict(self.f_full)
+        return f if self.reduction is None else f + self.reduction.f_unit
 
     def elastic_state(self, u: np.ndarray):
         """(point stresses (m, g, nz, 3), internal force (ndof,)) of the linear elastic
@@ -59,7 +95,15 @@ class Discretisation:
         return sig, fint
 
     def reactions(self, fint: np.ndarray, lam: float) -> np.ndarray:
-        """(n, 6) support reactions f_int - lam f_ext at the fixed dofs (zero elsewhere)."""
+        """(n, 6) support reactions f_int - lam f_ext at the fixed dofs and the platens' node
+        translations (zero elsewhere)."""
         reac = np.zeros(self.ndof)
-        reac[self.fixed] = (fint - lam * self.f_full)[self.fixed]
+        held = self.fixed if self.reduction is None else self.reduction.prescribed
+        reac[held] = (fint - lam * self.f_full)[held]
         return reac.reshape(-1, DOF_PER_NODE)
+
+    def platen_forces(self, fint: np.ndarray, lam: float) -> np.ndarray | None:
+        """(k,) the platens' forces along their directions (N), None without platens."""
+        if self.reduction is None:
+            return None
+        return self.reduction.forces(fint - lam * self.f_full)

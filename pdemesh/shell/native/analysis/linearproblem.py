@@ -53,7 +53,8 @@ class LinearShellProblem:
         self.d = d = Discretisation(model, section, allow_split=not keep_tangent)
         self.model, self.el, self.asm, self.sec = model, d.el, d.asm, d.sec
         self.free, self.ndof, self.f_full = d.free, d.ndof, d.f_full
-        self.f_ref = self.f_full[self.free]
+        self.f_ref = d.ref_load()
+        self.reduced = d.reduction is not None  # platens: the unknowns are q of u = T q + lam g
         self.keep_tangent = keep_tangent
 
     def initial_state(self) -> ShellState:
@@ -71,25 +72,48 @@ class LinearShellProblem:
         return c
 
     def residual(self, st: ShellState, lam: float) -> np.ndarray:
-        return self._eval(st)["fint"][self.free] - lam * self.f_ref
+        return self.d.restrict(self._eval(st)["fint"]) - lam * self.f_ref
 
     def tangent(self, st: ShellState):
-        return self.asm.full(self.el.stiffness(self._eval(st)["S"]))
+        Ke = self.el.stiffness(self._eval(st)["S"])
+        return self.asm.full(Ke) if not self.reduced else \
+            self.d.reduction.reduce(self.asm.upper(Ke)).tocsc()
 
     def tangent_upper(self, st: ShellState):
-        """Upper triangle (CSR) of the tangent on all dofs, fixed dofs as identity rows."""
-        return self.asm.upper(self.el.stiffness(self._eval(st)["S"]))
+        """Upper triangle (CSR) of the tangent on all dofs, fixed dofs as identity rows (with
+        platens: that of the reduced tangent T^T K T)."""
+        U = self.asm.upper(self.el.stiffness(self._eval(st)["S"]))
+        return U if not self.reduced else self.d.reduce_upper(U)
 
     def full(self, r: np.ndarray) -> np.ndarray:
         """(n, 6) nodal values from a free-dof vector (zero at the fixed dofs)."""
-        d = np.zeros(self.ndof)
-        d[self.free] = r
-        return d.reshape(-1, DOF_PER_NODE)
+        return self.d.extend(r).reshape(-1, DOF_PER_NODE)
+
+    def at_load(self, st: ShellState, lam: float) -> ShellState:
+        """The state with the platens' travel at load factor lam (displacement control)."""
+        if not self.reduced:
+            return st
+        u = self.d.reduction.prescribe(st.u, lam)
+        return st if u is st.u else ShellState(u, st.eps_p, st.alpha)
+
+    def force_scale(self, st: ShellState, lam: float) -> float:
+        """Newton's force scale: |lam f| and, with platens, the support forces."""
+        f = float(np.linalg.norm(lam * self.f_ref))
+        if not self.reduced:
+            return f
+        return max(f, self.d.reduction.force_scale(self._eval(st)["fint"] - lam * self.f_full))
+
+    def path_columns(self, st: ShellState, lam: float) -> dict:
+        """The platens' columns of a path row (``platen_columns``)."""
+        forces = self.d.platen_forces(self._eval(st)["fint"], lam)
+        return platen_columns(self.model.platens, forces, lam)
 
     def max_deformational_rotation(self, st: ShellState) -> float:
         return 0.0  # small displacements: no corotated frame to outgrow
 
     def update(self, st: ShellState, du: np.ndarray) -> ShellState:
+        if self.reduced:
+            return ShellState(st.u + self.d.extend(du), st.eps_p, st.alpha)
         u = st.u.copy()
         u[self.free] += du
         return ShellState(u, st.eps_p, st.alpha)
@@ -115,21 +139,15 @@ class LinearShellProblem:
             sig = np.where((c["al"] > 0)[..., None], sig, sig + sh)
         return dict(displacement=st.u.reshape(-1, DOF_PER_NODE).copy(),
                     reactions=self.d.reactions(c["fint"], lam),
+                    platen_forces=self.d.platen_forces(c["fint"], lam),
                     **element_fields(self.sec, sig, c["al"]))
 
 
-def commit_higher(el, sec, u, ep, al) -> None:
-    """After a converged increment to u (from the committed state ep, al): the higher-order
-    membrane forces continue from their value at u with the section's membrane tangent there,
-    N_h = N_h(u) + S_mm (e_h - e_h(u)) (``el.Ch``, ``el.h0`` updated in place).
-
-    Elastic sections give S_mm = t C, so below first yield N_h = t C e_h (OPT's energy); in a
-    yielded section the higher-order part softens with it instead of carrying stress the
-    material cannot (docs/theory.md, "Elasto-plastic accuracy per element").
-    """
-    S = sec.evaluate(el.strains(u), ep, al)[1]
-    Smm = np.broadcast_to(S[..., :3, :3] if S.ndim == 4 else S[:, None, :3, :3], el.Ch.shape)
-    ue = el.element_dofs(u)
-    nh = el.op.higher_stress(ue)
-    el.Ch[...] = Smm
-    el.h0[...] = nh - np.einsum("mgab,mgbj,mj->mga", el.Ch, el.higher, ue)
+def platen_columns(platens, forces, lam: float) -> dict:
+    """Path columns of the platens (empty without): ``travel`` (m, the first platen's, lam
+    times its travel), ``force`` (N, the first platen's), ``force_1``, ... the others'."""
+    if forces is None:
+        return {}
+    out = {"travel": lam * platens[0].travel, "force": float(forces[0])}
+    out.update({f"force_{i}": float(f) for i, f in enumerate(forces[1:], start=1)})
+    return out

@@ -98,6 +98,8 @@ class TangentSolver:
 
     def solve(self, state, r: np.ndarray) -> np.ndarray:
         p = self.problem
+        if self.spd is not None and getattr(p, "reduced", False):  # platens: T^T K T itself
+            return self.spd.solve(p.tangent_upper(state), r)
         if self.spd is not None:
             return self.spd.solve(p.tangent_upper(state), p.full(r).ravel())[p.free]
         try:
@@ -113,12 +115,18 @@ def newton(problem, state, lam: float, options: Newton, lin, corrections=None) -
     """Newton-Raphson at load factor ``lam`` from ``state`` (tol and max_iterations of
     ``options``); the norms |du| of the corrections are appended to ``corrections`` if given.
     Gives up on a non-finite residual, a failed solve, ``max_iterations``, or a residual that
-    has not decreased over three iterations."""
+    has not decreased over three iterations. A problem driven by prescribed displacements
+    (platens: ``at_load``, ``force_scale``) is first moved to the travel of ``lam``, and its
+    convergence scale is that of its support forces."""
+    if getattr(problem, "reduced", False):
+        state = problem.at_load(state, lam)
     ref = max(float(np.linalg.norm(lam * problem.f_ref)), 1e-300)
     hist: list[float] = []
     indefinite = False
     for it in range(options.max_iterations + 1):
         r = problem.residual(state, lam)
+        if getattr(problem, "reduced", False):
+            ref = max(problem.force_scale(state, lam), 1e-300)
         rn = float(np.linalg.norm(r))
         hist.append(rn / ref)
         if not np.isfinite(rn):
@@ -212,6 +220,8 @@ def load_control(problem, options: Newton | None = None, *, track=(), state=None
                 incs.append(Increment(lam_t, out.iterations, out.residuals, steps))
                 rows.append(lpath.row(lam_t, problem.displacement(state), track,
                                       out.iterations))
+                if getattr(problem, "reduced", False):  # platens: travel and force
+                    rows[-1].update(problem.path_columns(state, lam_t))
                 continue
             if not inc.reject():
                 ok_all = False

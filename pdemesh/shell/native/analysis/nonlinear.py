@@ -54,6 +54,7 @@ import scipy.sparse as sp
 from pdemesh.shell.model import DOF_PER_NODE, ShellModel, ShellResult
 from pdemesh.shell.native.analysis import corotational as cr
 from pdemesh.shell.native.analysis.discretisation import Discretisation
+from pdemesh.shell.native.analysis.linearproblem import platen_columns
 from pdemesh.shell.native.analysis.rotations import (
     continued,
     logm,
@@ -126,7 +127,10 @@ class NonlinearProblem:
         self.n_free = len(self.free)
         self.asm, self.sec = d.asm, d.sec
         self.f_full = d.f_full
-        self.f_ref = self.f_full[self.free].copy()
+        self.f_ref = d.ref_load().copy()
+        self.reduced = d.reduction is not None  # platens: u = T q + lam g (``platens``)
+        if self.reduced:
+            self.n_free = d.n_unknowns
         self.symmetric = not np.any(model.loads[:, 3:])
         self.R0 = el.R
         self.Xbar = el.xy - el.xy.mean(axis=1, keepdims=True)
@@ -144,9 +148,24 @@ class NonlinearProblem:
 
     def full(self, du: np.ndarray) -> np.ndarray:
         """(n, 6) nodal increments from a free-dof vector (zero at the fixed dofs)."""
-        d = np.zeros(self.ndof)
-        d[self.free] = du
-        return d.reshape(-1, DOF_PER_NODE)
+        return self.d.extend(du).reshape(-1, DOF_PER_NODE)
+
+    def at_load(self, state: State, lam: float) -> State:
+        """The state with the platens' travel at load factor lam (displacement control)."""
+        u6 = np.zeros((len(state.u), DOF_PER_NODE))
+        u6[:, :3] = state.u
+        u = self.d.reduction.prescribe(u6.ravel(), lam)
+        return State(u.reshape(-1, DOF_PER_NODE)[:, :3].copy(), state.q, state.ref)
+
+    def force_scale(self, state: State, lam: float) -> float:
+        """Newton's force scale with platens: the larger of |lam f| and the support forces."""
+        r = self._evaluate(state)["fint"] - lam * self.f_full
+        return max(float(np.linalg.norm(lam * self.f_ref)), self.d.reduction.force_scale(r))
+
+    def path_columns(self, state: State, lam: float) -> dict:
+        """The platens' columns of a path row (``linearproblem.platen_columns``)."""
+        forces = self.d.platen_forces(self._evaluate(state)["fint"], lam)
+        return platen_columns(self.model.platens, forces, lam)
 
     def update(self, state: State, du: np.ndarray) -> State:
         """New state: u + du_translation, Q <- expm(spin(du_rotation)) Q (spatial spins; as
@@ -195,7 +214,7 @@ class NonlinearProblem:
 
     def internal_force(self, state: State) -> np.ndarray:
         """f_int on the free dofs (N, N m)."""
-        return self._evaluate(state)["fint"][self.free]
+        return self.d.restrict(self._evaluate(state)["fint"])
 
     def residual(self, state: State, lam: float) -> np.ndarray:
         """r = f_int(state) - lam f_ref on the free dofs (N, N m)."""
@@ -217,12 +236,16 @@ class NonlinearProblem:
         return cr.stiffness(ev["cf"], ev["fbar"], Kbar, symmetric)
 
     def tangent_upper(self, state: State) -> sp.csr_matrix:
-        """Upper triangle (CSR) of the symmetric tangent on all dofs, fixed dofs as identity."""
-        return self.asm.upper(self.element_tangents(state))
+        """Upper triangle (CSR) of the symmetric tangent on all dofs, fixed dofs as identity
+        (with platens: that of T^T K T on the unknowns)."""
+        U = self.asm.upper(self.element_tangents(state))
+        return U if not self.reduced else self.d.reduce_upper(U)
 
     def tangent(self, state: State, symmetric: bool = True) -> sp.csc_matrix:
         """Tangent K = d f_int / d du on the free dofs (CSC, both triangles)."""
         Ke = self.element_tangents(state, symmetric)
+        if self.reduced:
+            return self._reduced_tangent(Ke, symmetric)
         if symmetric:
             return self.asm.full(Ke)
         if self._coo is None:
@@ -236,6 +259,18 @@ class NonlinearProblem:
         r, c, keep = self._coo
         n = self.n_free
         return sp.coo_matrix((Ke.ravel()[keep], (r, c)), shape=(n, n)).tocsc()
+
+    def _reduced_tangent(self, Ke: np.ndarray, symmetric: bool) -> sp.csc_matrix:
+        """T^T K T (CSC) of element tangents, K on all dofs (the fixed ones drop out: T has
+        no rows there)."""
+        R = self.d.reduction
+        if symmetric:
+            return R.reduce(self.asm.upper(Ke)).tocsc()
+        dofs = self.el.dofs
+        r = np.broadcast_to(dofs[:, :, None], Ke.shape).ravel()
+        c = np.broadcast_to(dofs[:, None, :], Ke.shape).ravel()
+        K = sp.coo_matrix((Ke.ravel(), (r, c)), shape=(self.ndof, self.ndof)).tocsr()
+        return (R.Tt @ K @ R.T).tocsc()
 
     # ------------------------------------------------------------------ output
     def result(self, state: State, lam: float, **fields) -> ShellResult:
@@ -253,6 +288,7 @@ class NonlinearProblem:
         return ShellResult(
             displacement=state.displacement,
             reactions=self.d.reactions(ev["fint"], lam),
+            platen_forces=self.d.platen_forces(ev["fint"], lam),
             backend="native",
             load_factor=lam,
             **fields,

@@ -16,13 +16,14 @@ from __future__ import annotations
 import time
 
 import numpy as np
+import scipy.sparse as sp
 
 from pdemesh.errors import ShellConvergenceError, SingularStiffnessError
 from pdemesh.shell import path as lpath
 from pdemesh.shell.model import DOF_PER_NODE, ShellModel, ShellResult
 from pdemesh.shell.native.algebra.linsolve import sparse_solve
 from pdemesh.shell.native.analysis.discretisation import Discretisation
-from pdemesh.shell.native.analysis.linearproblem import LinearShellProblem
+from pdemesh.shell.native.analysis.linearproblem import LinearShellProblem, platen_columns
 from pdemesh.shell.native.analysis.loadcontrol import load_control
 from pdemesh.shell.native.material.section import element_fields
 from pdemesh.shell.options import Newton, Section, gather
@@ -40,19 +41,37 @@ def linear_elastic(d: Discretisation) -> tuple[np.ndarray, dict]:
     el, sec, asm = d.el, d.sec, d.asm
     rhs = np.where(d.free_mask, d.f_full, 0.0)
     try:
-        u = sparse_solve(asm.upper(el.stiffness(sec.S0)), rhs)
+        if d.reduction is None:
+            u = sparse_solve(asm.upper(el.stiffness(sec.S0)), rhs)
+        else:
+            u = _platen_solve(d, asm.upper(el.stiffness(sec.S0)))
     except np.linalg.LinAlgError as exc:
         raise SingularStiffnessError(
             f"singular stiffness: are the supports sufficient? ({exc})") from exc
     sig, fint = d.elastic_state(u)
-    res = np.linalg.norm((fint - rhs)[d.free]) / max(np.linalg.norm(rhs[d.free]), 1e-300)
+    if d.reduction is None:
+        res = np.linalg.norm((fint - rhs)[d.free]) / max(np.linalg.norm(rhs[d.free]), 1e-300)
+    else:  # the reduced equations, relative to the larger of the loads and support forces
+        r = fint - d.f_full
+        res = np.linalg.norm(d.restrict(r)) / max(np.linalg.norm(d.restrict(d.f_full)),
+                                                   d.reduction.force_scale(r), 1e-300)
     if not res <= RESIDUAL_TOL:
         raise SingularStiffnessError(
             f"singular stiffness: are the supports sufficient? (relative residual of the "
             f"linear solve {res:.1e})")
     fields = dict(displacement=u.reshape(-1, DOF_PER_NODE), reactions=d.reactions(fint, 1.0),
+                  platen_forces=d.platen_forces(fint, 1.0),
                   **element_fields(sec, sig, np.zeros(sec.shape)))
     return u, fields
+
+
+def _platen_solve(d: Discretisation, U) -> np.ndarray:
+    """u = T q + g with T^T K T q = T^T (f - K g): the elastic solve with the platens at
+    their travel (``platens.Reduction``; U the upper triangle of K on all dofs)."""
+    R = d.reduction
+    Kg = U @ R.g + sp.triu(U, k=1).T @ R.g
+    q = sparse_solve(R.reduce_upper(U), R.restrict(d.f_full - Kg))
+    return R.extend(q) + R.g
 
 
 def solve_native(model: ShellModel, section: Section | None = None,
@@ -72,6 +91,8 @@ def solve_native(model: ShellModel, section: Section | None = None,
     if not model.material.plastic:  # linear elastic: one solve
         u, fields = linear_elastic(Discretisation(model, section))
         row = lpath.row(1.0, u.reshape(-1, DOF_PER_NODE), track, 1)
+        if fields["platen_forces"] is not None:  # platens: travel and force
+            row.update(platen_columns(model.platens, fields["platen_forces"], 1.0))
         run = dict(converged=True, iterations=1, message="converged", load_factor=1.0,
                    path=lpath.frame([row], track))
     else:
