@@ -80,6 +80,9 @@ def buckle(
         return buckle_native(model, n_modes=n_modes, reverse=reverse, **options)
     if backend == "calculix":
         from .calculix.buckle import buckle_calculix
+        from .solve import _calculix_supports
+
+        _calculix_supports(model)
 
         return buckle_calculix(model, n_modes=n_modes, reverse=reverse, **options)
     raise ValueError(f"unknown buckling backend {backend!r}; valid: {', '.join(BACKENDS)}")

@@ -105,9 +105,10 @@ class ShellModel:
     midside    optional (m, 3, 3) coordinates of mid-side nodes of edges (0-1, 1-2, 2-0) for
                quadratic elements (CalculiX S6); default the straight-edge midpoints
     platens    rigid platens (:class:`Platen`); their nodes may hold no fixed translation
-    pressure   optional dead pressure per element (Pa, float or (m,)), positive along the
-               element normal (counter-clockwise node order); ``pressure_loads`` gives its
-               nodal forces, which every analysis adds to ``loads``
+    pressure   optional dead pressure (Pa): a float, per element (m,), or per element corner
+               (m, 3), linear over the element; positive along the element normal
+               (counter-clockwise node order); ``pressure_loads`` gives its nodal forces,
+               which every analysis adds to ``loads``
     """
 
     nodes: np.ndarray
@@ -155,9 +156,9 @@ class ShellModel:
         self._check_platens()
         if self.pressure is not None:
             p = np.asarray(self.pressure, dtype=float)
-            if p.ndim not in (0, 1) or (p.ndim == 1 and len(p) != len(self.triangles)) \
+            if p.shape not in ((), (self.n_elements,), (self.n_elements, 3)) \
                     or not np.isfinite(p).all():
-                raise ValueError("ShellModel: pressure must be a finite float or an (m,) array")
+                raise ValueError("ShellModel: pressure must be a finite float, (m,) or (m, 3)")
 
     def _check_platens(self):
         self.platens = tuple(self.platens)
@@ -191,18 +192,20 @@ class ShellModel:
         return np.broadcast_to(np.asarray(self.thickness, dtype=float), (self.n_elements,)).copy()
 
     def pressure_loads(self) -> np.ndarray:
-        """(n, 6) nodal forces of ``pressure`` on the flat elements: p A n / 3 to each node
-        (the consistent load of a constant pressure with linear shape functions), n the unit
-        normal of the counter-clockwise triangle; zero without pressure."""
+        """(n, 6) nodal forces of ``pressure`` on the flat elements: the consistent load of a
+        pressure linear over the element with linear shape functions, A n (2 p_a + p_b +
+        p_c) / 12 to corner a (p A n / 3 for a constant p), n the unit normal of the
+        counter-clockwise triangle; zero without pressure."""
         loads = np.zeros((self.n_nodes, DOF_PER_NODE))
         if self.pressure is None:
             return loads
         p = self.nodes[self.triangles]
         an = 0.5 * np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])  # area times unit normal
-        fe = np.broadcast_to(np.asarray(self.pressure, dtype=float), (self.n_elements,))
-        fn = (fe[:, None] * an) / 3.0
+        pe = np.asarray(self.pressure, dtype=float)
+        pe = np.broadcast_to(pe[:, None] if pe.ndim == 1 else pe, (self.n_elements, 3))
+        total = pe.sum(axis=1)
         for a in range(3):
-            np.add.at(loads[:, :3], self.triangles[:, a], fn)
+            np.add.at(loads[:, :3], self.triangles[:, a], ((total + pe[:, a]) / 12.0)[:, None] * an)
         return loads
 
     def total_loads(self) -> np.ndarray:
@@ -361,14 +364,14 @@ GRAVITY = 9.81  # m/s^2, standard gravity rounded as the kit's container inputs 
 def hydrostatic_pressure(nodes: np.ndarray, triangles: np.ndarray, *, density: float,
                          level: float, up=(0.0, 0.0, 1.0), g: float = GRAVITY,
                          sign: float = 1.0) -> np.ndarray:
-    """(m,) hydrostatic pressure of a liquid per element (Pa): sign rho g (level - h), h the
-    height of the element's centroid along ``up`` (m), zero above the free surface ``level``
-    (m). density in kg/m^3. ``sign`` +1 when the liquid lies on the side opposite to the
-    element normal (so that it pushes along the normal, ``ShellModel.pressure``'s sign), -1
-    when the normals point into the liquid."""
+    """(m, 3) hydrostatic pressure of a liquid at the element corners (Pa, for
+    ``ShellModel.pressure``): sign rho g (level - h), h the height of the node along ``up``
+    (m), zero above the free surface ``level`` (m). density in kg/m^3. ``sign`` +1 when the
+    liquid lies on the side opposite to the element normal (so that it pushes along the
+    normal), -1 when the normals point into the liquid."""
     if not (density >= 0 and np.isfinite(level) and g >= 0):
         raise ValueError("hydrostatic_pressure: density and g must be >= 0, level finite")
     up = np.asarray(up, dtype=float)
     up = up / np.linalg.norm(up)
-    h = np.asarray(nodes, dtype=float)[np.asarray(triangles)].mean(axis=1) @ up
+    h = np.asarray(nodes, dtype=float)[np.asarray(triangles)] @ up
     return float(sign) * density * g * np.maximum(level - h, 0.0)

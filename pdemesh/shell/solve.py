@@ -69,6 +69,12 @@ def solve(
     if backend == "calculix" and path == "arc-length":
         raise ValueError("path='arc-length' needs backend='native': CalculiX has no arc-length "
                          "method (its *STATIC step is load-controlled)")
+    if model.platens and path == "arc-length":
+        raise ValueError("path='arc-length' with platens: not supported; the travel is the "
+                         "load parameter (path='load': displacement control, which passes "
+                         "a force peak)")
+    if backend == "calculix":
+        _calculix_supports(model)
     section, newton, arc_length = gather(options, section, newton, arc_length)
     if backend == "native":
         common = dict(raise_on_failure=raise_on_failure, **options)
@@ -90,3 +96,12 @@ def solve(
         return solve_calculix(model, section, newton, geometry=geometry,
                               raise_on_failure=raise_on_failure, **options)
     raise ValueError(f"unknown shell backend {backend!r}; valid: {', '.join(BACKENDS)}")
+
+
+def _calculix_supports(model: ShellModel) -> None:
+    """InputError for what the CalculiX adapter does not write yet: platens and pressure."""
+    from pdemesh.errors import InputError
+
+    if model.platens or model.pressure is not None:
+        raise InputError("backend='calculix': platens and pressure are not supported by the "
+                         "CalculiX adapter yet; use backend='native'")

@@ -164,7 +164,7 @@ def _buckle(
     # the linear pre-buckling solve (assembly, factorisation, solve, geometric stiffness)
     info: dict = {"n_free": len(st.free), "seconds_prebuckling": time.perf_counter() - t0}
     F, K, Uk, N, pre, free = st.F, st.K, st.Uk, st.N, st.pre, st.free
-    nf, ndof = len(free), st.ndof
+    nf = len(free)
     stiffness = None
     try:
         out = dict(backend="native", reverse=reverse, prebuckling=pre, info=info)
@@ -209,8 +209,7 @@ def _buckle(
     finally:
         if F is not None:
             F.close()
-    modes = np.zeros((len(lam), ndof))
-    modes[:, free] = phi.T
+    modes = st.modes(phi)
     msg = f"{len(lam)} positive factor(s), lowest {lam[0]:.6g}"
     if n_neg > 0:
         msg += (f"; {n_neg} negative factor(s) of smaller magnitude than {lam[-1]:.6g} "

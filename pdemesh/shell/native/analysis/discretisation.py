@@ -16,9 +16,9 @@ import numpy as np
 
 from pdemesh.shell.model import DOF_PER_NODE, ShellModel
 from pdemesh.shell.native.algebra.assembly import Assembler
+from pdemesh.shell.native.analysis.platens import Reduction
 from pdemesh.shell.native.elements.element import ShellElements
 from pdemesh.shell.native.elements.frames import GAUSS_W
-from pdemesh.shell.native.analysis.platens import Reduction
 from pdemesh.shell.native.material.section import LayeredSection
 from pdemesh.shell.options import Section
 

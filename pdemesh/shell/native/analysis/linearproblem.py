@@ -12,6 +12,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
+import scipy.sparse as sp
 
 from pdemesh.shell.model import DOF_PER_NODE, ShellModel
 from pdemesh.shell.native.analysis.discretisation import Discretisation
@@ -89,12 +90,12 @@ class LinearShellProblem:
         """(n, 6) nodal values from a free-dof vector (zero at the fixed dofs)."""
         return self.d.extend(r).reshape(-1, DOF_PER_NODE)
 
-    def at_load(self, st: ShellState, lam: float) -> ShellState:
-        """The state with the platens' travel at load factor lam (displacement control)."""
-        if not self.reduced:
-            return st
-        u = self.d.reduction.prescribe(st.u, lam)
-        return st if u is st.u else ShellState(u, st.eps_p, st.alpha)
+    def at_load(self, st: ShellState, lam: float, lin) -> ShellState:
+        """The predictor of displacement control to load factor lam: the travel moved there
+        and the unknowns by the tangent of ``st`` (``platen_predictor``)."""
+        U = self.asm.upper(self.el.stiffness(self._eval(st)["S"]))
+        du = platen_predictor(self.d, st, st.u, lam, U, lin)
+        return st if du is None else ShellState(st.u + du, st.eps_p, st.alpha)
 
     def force_scale(self, st: ShellState, lam: float) -> float:
         """Newton's force scale: |lam f| and, with platens, the support forces."""
@@ -143,6 +144,22 @@ class LinearShellProblem:
                     **element_fields(self.sec, sig, c["al"]))
 
 
+def platen_predictor(d: Discretisation, st, u: np.ndarray, lam: float, U, lin):
+    """(ndof,) the displacement-control predictor from the state ``st`` (dofs u, tangent
+    with upper triangle U on all dofs) to load factor lam: the travel step dlam g and the
+    unknowns' response -K_qq^-1 T^T K g dlam by ``lin`` (the Newton's tangent solver, on the
+    tangent of ``st``); None when lam is that of u. Newton then starts where a linear
+    response to the travel step lands, not with the platen's nodes jumped alone (their
+    first row of elements would yield in the trial state)."""
+    R = d.reduction
+    step = lam - R.load_factor(u)
+    if step == 0:
+        return None
+    dg = step * R.g
+    Kg = U @ dg + sp.triu(U, k=1).T @ dg
+    return dg - R.extend(lin.solve(st, R.restrict(Kg)))
+
+
 def platen_columns(platens, forces, lam: float) -> dict:
     """Path columns of the platens (empty without): ``travel`` (m, the first platen's, lam
     times its travel), ``force`` (N, the first platen's), ``force_1``, ... the others'."""
@@ -151,3 +168,20 @@ def platen_columns(platens, forces, lam: float) -> dict:
     out = {"travel": lam * platens[0].travel, "force": float(forces[0])}
     out.update({f"force_{i}": float(f) for i, f in enumerate(forces[1:], start=1)})
     return out
+
+
+def commit_higher(el, sec, u, ep, al) -> None:
+    """After a converged increment to u (from the committed state ep, al): the higher-order
+    membrane forces continue from their value at u with the section's membrane tangent there,
+    N_h = N_h(u) + S_mm (e_h - e_h(u)) (``el.Ch``, ``el.h0`` updated in place).
+
+    Elastic sections give S_mm = t C, so below first yield N_h = t C e_h (OPT's energy); in a
+    yielded section the higher-order part softens with it instead of carrying stress the
+    material cannot (docs/theory.md, "Elasto-plastic accuracy per element").
+    """
+    S = sec.evaluate(el.strains(u), ep, al)[1]
+    Smm = np.broadcast_to(S[..., :3, :3] if S.ndim == 4 else S[:, None, :3, :3], el.Ch.shape)
+    ue = el.element_dofs(u)
+    nh = el.op.higher_stress(ue)
+    el.Ch[...] = Smm
+    el.h0[...] = nh - np.einsum("mgab,mgbj,mj->mga", el.Ch, el.higher, ue)

@@ -119,7 +119,7 @@ def newton(problem, state, lam: float, options: Newton, lin, corrections=None) -
     (platens: ``at_load``, ``force_scale``) is first moved to the travel of ``lam``, and its
     convergence scale is that of its support forces."""
     if getattr(problem, "reduced", False):
-        state = problem.at_load(state, lam)
+        state = problem.at_load(state, lam, lin)
     ref = max(float(np.linalg.norm(lam * problem.f_ref)), 1e-300)
     hist: list[float] = []
     indefinite = False

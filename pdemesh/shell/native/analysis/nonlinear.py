@@ -54,7 +54,7 @@ import scipy.sparse as sp
 from pdemesh.shell.model import DOF_PER_NODE, ShellModel, ShellResult
 from pdemesh.shell.native.analysis import corotational as cr
 from pdemesh.shell.native.analysis.discretisation import Discretisation
-from pdemesh.shell.native.analysis.linearproblem import platen_columns
+from pdemesh.shell.native.analysis.linearproblem import platen_columns, platen_predictor
 from pdemesh.shell.native.analysis.rotations import (
     continued,
     logm,
@@ -150,12 +150,14 @@ class NonlinearProblem:
         """(n, 6) nodal increments from a free-dof vector (zero at the fixed dofs)."""
         return self.d.extend(du).reshape(-1, DOF_PER_NODE)
 
-    def at_load(self, state: State, lam: float) -> State:
-        """The state with the platens' travel at load factor lam (displacement control)."""
+    def at_load(self, state: State, lam: float, lin) -> State:
+        """The predictor of displacement control to load factor lam
+        (``linearproblem.platen_predictor``, with the tangent of ``state``)."""
         u6 = np.zeros((len(state.u), DOF_PER_NODE))
         u6[:, :3] = state.u
-        u = self.d.reduction.prescribe(u6.ravel(), lam)
-        return State(u.reshape(-1, DOF_PER_NODE)[:, :3].copy(), state.q, state.ref)
+        U = self.asm.upper(self.element_tangents(state))
+        du = platen_predictor(self.d, state, u6.ravel(), lam, U, lin)
+        return state if du is None else self.update_full(state, du.reshape(-1, DOF_PER_NODE))
 
     def force_scale(self, state: State, lam: float) -> float:
         """Newton's force scale with platens: the larger of |lam f| and the support forces."""

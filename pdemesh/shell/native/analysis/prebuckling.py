@@ -65,8 +65,11 @@ def _prebuckling(d: Discretisation, u, f) -> ShellResult:
 
 def _free_stiffness(model: ShellModel, membrane: str, bending: str):
     """(discretisation, upper triangle of the free-dof K) of a model (its linear elastic
-    stiffness; the section's default 8 layers give the stresses of the pre-buckling state)."""
-    d = Discretisation(model, Section(membrane=membrane, bending=bending))
+    stiffness; the section's default 8 layers give the stresses of the pre-buckling state).
+    Platens are force-controlled (``platens.Reduction``, "force"): the unknowns are then q."""
+    d = Discretisation(model, Section(membrane=membrane, bending=bending), platens="force")
+    if d.reduction is not None:
+        return d, d.reduce_upper(d.asm.upper(d.el.stiffness(d.sec.S0)))
     return d, _upper_free(d.asm, d.el.stiffness(d.sec.S0), d.free)
 
 
@@ -141,21 +144,23 @@ class _PreBuckling:
     def __init__(self, model: ShellModel, membrane: str, reverse: bool, bending: str = "dkt",
                  base: BaseStiffness | None = None):
         d, Uk = _free_stiffness(model, membrane, bending)
-        el, free = d.el, d.free
-        self.el, self.free, self.asm, self.Uk = el, free, d.asm, Uk
-        self.ndof = ndof = d.ndof
-        f = (-1.0 if reverse else 1.0) * model.loads.reshape(-1)
-        if not np.any(f[free]):
+        # the unknowns: the free dofs, or with platens the q of u = T q (d.reduction)
+        el, free = d.el, (d.free if d.reduction is None else np.arange(d.n_unknowns))
+        self.el, self.free, self.asm, self.Uk, self.d = el, free, d.asm, Uk, d
+        self.ndof = d.ndof
+        f = (-1.0 if reverse else 1.0) * d.f_full
+        fq = (-1.0 if reverse else 1.0) * d.ref_load()
+        if not np.any(fq):
             raise ValueError("buckle: the model has no load on its free dofs (model.loads is "
-                             "zero)")
+                             "zero and no platen moves)")
         self.K = _symmetric(self.Uk)
-        uf = None if base is None else base.solve(self.K, free, f[free])
+        uf = None if base is None else base.solve(self.K, free, fq)
         # K now; K - sigma G later, on the same ordering (Factorization.refactor)
         self.F = None if uf is not None else _factor(self.Uk)
         try:
             if uf is None:
-                uf = self.F.solve(f[free])
-            res = np.linalg.norm(self.K @ uf - f[free]) / np.linalg.norm(f[free])
+                uf = self.F.solve(fq)
+            res = np.linalg.norm(self.K @ uf - fq) / np.linalg.norm(fq)
             if not res <= RESIDUAL_TOL:  # as in static.solve_native: a numerically singular K
                 raise SingularStiffnessError(
                     f"singular stiffness: are the supports sufficient? (relative residual of "
@@ -164,15 +169,22 @@ class _PreBuckling:
             if self.F is not None:
                 self.F.close()
             raise
-        u = np.zeros(ndof)
-        u[free] = uf
+        u = d.extend(uf)
         self.pre = _prebuckling(d, u, f)
         self.N = membrane_forces(el, model.material, u)
 
     def geometric(self) -> tuple[sp.csr_matrix, sp.csr_matrix]:
         """(upper triangle of K_g, G = -K_g with both triangles) on the free dofs."""
-        Ug = _upper_free(self.asm, geometric_stiffness(self.el, self.N), self.free)
+        Ug = self.d.reduce_upper(self.asm.upper(geometric_stiffness(self.el, self.N)))
         return Ug, -_symmetric(Ug)
+
+    def modes(self, phi: np.ndarray) -> np.ndarray:
+        """(k, ndof) the modes on all dofs of eigenvectors phi (n_unknowns, k)."""
+        if self.d.reduction is None:
+            modes = np.zeros((phi.shape[1], self.ndof))
+            modes[:, self.free] = phi.T
+            return modes
+        return (self.d.reduction.T @ phi).T
 
 
 def rayleigh_ritz(model: ShellModel, modes: np.ndarray, *, membrane: str = DEFAULT_MEMBRANE,
@@ -205,6 +217,8 @@ def probe_state(model: ShellModel, *, membrane: str = DEFAULT_MEMBRANE, bending:
 def ritz_factors(st: _PreBuckling, modes: np.ndarray):
     """(load factors ascending positive, pre-buckling ShellResult) of the state ``st`` in the
     span of the modes (k, n, 6): see :func:`rayleigh_ritz`."""
+    if st.d.reduction is not None:
+        raise NotImplementedError("rayleigh_ritz: models with platens are not supported")
     full = modes.reshape(len(modes), -1)
     full = np.where(st.asm.is_free, full, 0.0)  # free-dof projection
     V = full[:, st.free].T  # (n_free, k)

@@ -1,0 +1,100 @@
+"""The column-crush test of a shell model: a platen pressed into it by a travel, as a test
+machine does (ASTM D2659 top load), followed past the force peak by displacement control.
+
+``crush(model, travel) -> CrushResult``: the model's first platen
+(``ShellModel.platens[0]``) is driven to ``travel`` (m) in load increments of the travel
+(``shell.solve(..., geometry="nonlinear")``: large rotations, the material's plasticity);
+the result is the force-travel curve, its peak (the crushing load) and the initial slope
+(the apparent crushing stiffness, from the linear elastic response of the same model).
+Displacement control passes a force maximum; it stops (``converged`` False, the path kept)
+only where the force-travel curve itself snaps back. See docs/theory.md, "Rigid platens".
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+
+import numpy as np
+import pandas as pd
+
+from pdemesh.errors import InputError
+
+from .model import Material, ShellModel, ShellResult
+from .options import Newton
+
+DEFAULT_STEPS = 20  # initial travel increments (cut back and regrown by load control)
+
+
+@dataclass
+class CrushResult:
+    """A crush test: peak_force (N, the largest platen force along the path), travel_at_peak
+    (m), stiffness (N/m, the initial slope: the linear elastic force per unit travel), path
+    (DataFrame: ``travel`` m, ``force`` N, one row per converged increment, starting at 0),
+    result (the ShellResult of the last converged increment), converged (the whole travel
+    was reached) and message; imperfection the amplitude (m) of the first buckling mode
+    added to the nodes (0: none)."""
+
+    peak_force: float
+    travel_at_peak: float
+    stiffness: float
+    path: pd.DataFrame
+    result: ShellResult
+    converged: bool
+    message: str
+    imperfection: float = 0.0
+
+
+def _driven(model: ShellModel, travel: float) -> ShellModel:
+    if not model.platens:
+        raise InputError("crush: the model has no platen (ShellModel(..., platens=(Platen(...),)))")
+    if not (np.isfinite(travel) and travel > 0):
+        raise InputError(f"crush: travel must be > 0 along the platen's direction (it presses), "
+                         f"got {travel}")
+    platens = (replace(model.platens[0], travel=float(travel)),) + tuple(model.platens[1:])
+    return replace(model, platens=platens, fixed=model.fixed.copy(), loads=model.loads.copy())
+
+
+def _imperfect(model: ShellModel, amplitude: float, backend: str, options: dict) -> ShellModel:
+    """The model with its first buckling mode under the platens (unit platen force) added to
+    its nodes, scaled to a largest translation ``amplitude`` (m; its sign flips the mode)."""
+    from .buckling import buckle, imperfect
+
+    b = buckle(model, n_modes=1, backend=backend, **options)
+    if not len(b.load_factors):
+        raise InputError("crush: no buckling mode under the platens for the imperfection")
+    return imperfect(model, b.modes[0], amplitude)
+
+
+def crush(model: ShellModel, travel: float, *, imperfection: float | None = None,
+          backend: str = "native", geometry: str = "nonlinear", newton: Newton | None = None,
+          section=None, **options) -> CrushResult:
+    """Press the first platen of ``model`` to ``travel`` (m) and record force against travel.
+
+    imperfection  None, or the amplitude (m) of the first buckling mode (``buckle`` of the
+                  model under a unit platen force) added to the nodes
+    backend       "native" or "calculix" (NLGEOM)
+    geometry      "nonlinear" (large rotations: the test machine's crush, the default) or
+                  "linear" (small displacements: the plastic limit load alone)
+    newton        ``options.Newton`` (default ``load_steps=20``: the first travel increment)
+    section       ``options.Section``; ``options`` go to ``shell.solve``
+    """
+    from .solve import solve
+
+    model = _driven(model, travel)
+    amp = 0.0 if imperfection is None else float(imperfection)
+    if amp:
+        model = _imperfect(model, amp, backend, {})
+    if newton is None and "load_steps" not in options:
+        newton = Newton(load_steps=DEFAULT_STEPS)
+    res = solve(model, backend=backend, geometry=geometry, section=section, newton=newton,
+                **options)
+    elastic = replace(model, material=Material(model.material.E, model.material.nu,
+                                               model.material.density),
+                      fixed=model.fixed.copy(), loads=model.loads.copy())
+    lin = solve(elastic, backend=backend, section=section, **options)
+    stiffness = float(lin.platen_forces[0]) / float(travel)
+    path = pd.concat([pd.DataFrame({"travel": [0.0], "force": [0.0]}),
+                      res.path[["travel", "force"]]], ignore_index=True)
+    k = int(np.argmax(path["force"].to_numpy()))
+    return CrushResult(float(path["force"].iloc[k]), float(path["travel"].iloc[k]), stiffness,
+                       path, res, bool(res.converged), res.message, amp)

@@ -1,0 +1,245 @@
+"""Rigid platens and pressure loads of the native shell against closed forms.
+
+The platen is a master-slave reduction u = T q + lam g (docs/theory.md, "Rigid platens"):
+- a short thick elastic-perfectly-plastic cylinder squashed by a platen reaches 2 pi R t sy;
+- a platen on a thin clamped cylinder: ``buckle`` gives the classical axial load
+  2 pi E t^2 / sqrt(3 (1 - nu^2)), and the same factor as the equivalent line load;
+- a ring pinched between two line pads (nu = 0): delta = (pi/4 - 2/pi) F R^3 / (E I);
+- a filled open cylinder: hoop stress p R / t away from the clamped base, uniform and
+  hydrostatic pressure;
+and the bad inputs of the issue (one-line InputError).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from pdemesh.errors import InputError
+from pdemesh.shell import (
+    Material,
+    Platen,
+    ShellModel,
+    buckle,
+    crush,
+    hydrostatic_pressure,
+    line_load,
+    solve,
+)
+from pdemesh.verification.buckling import _cells, halfwave
+
+
+def _tube(radius, length, n_circ, n_len):
+    """Closed ring of quads (axis z, z from 0 to length): nodes, (n_len+1, n_circ) node ids,
+    triangles with outward normals."""
+    Z, P = np.meshgrid(np.linspace(0, length, n_len + 1),
+                       np.linspace(0, 2 * np.pi, n_circ + 1)[:-1], indexing="ij")
+    nodes = np.stack([radius * np.cos(P).ravel(), radius * np.sin(P).ravel(), Z.ravel()], 1)
+    ids = np.arange(len(nodes)).reshape(n_len + 1, n_circ)
+    tri = _cells(np.concatenate([ids, ids[:, :1]], 1))
+    p = nodes[tri]
+    normal = np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])
+    cen = p.mean(1)
+    flip = np.einsum("ij,ij->i", normal, np.c_[cen[:, :2], 0 * cen[:, 2]]) < 0
+    tri[flip] = tri[flip][:, [0, 2, 1]]
+    return nodes, ids, tri
+
+
+# ------------------------------------------------------------------ (a) plastic squash
+
+
+def _squash(n_circ=96, n_len=6, nu=0.3, travel_strains=4.0):
+    R, t, H, E, sy = 0.02, 2e-3, 0.01, 2e9, 40e6
+    nodes, ids, tri = _tube(R, H, n_circ, n_len)
+    mid = ids[n_len // 2]
+    # base: axial support only; three tangential restraints at mid-height (compatible with
+    # the axisymmetric state) take the rigid in-plane motion
+    fixed = [(n, 2) for n in ids[0]] + [(mid[0], 1), (mid[n_circ // 2], 1), (mid[n_circ // 4], 0)]
+    model = ShellModel(nodes, tri, t, Material(E=E, nu=nu, yield_stress=sy), fixed=fixed,
+                       platens=(Platen(ids[-1], (0, 0, -1), 0.0, "free"),))
+    area = n_circ * 2 * R * np.sin(np.pi / n_circ) * t  # the facet polygon's cross-section
+    return model, travel_strains * sy / E * H, dict(R=R, t=t, H=H, E=E, sy=sy, area=area)
+
+
+def test_platen_squash_reaches_the_plastic_plateau():
+    model, travel, c = _squash()
+    r = crush(model, travel, geometry="linear", load_steps=4)
+    assert r.converged
+    plateau = 2 * np.pi * c["R"] * c["t"] * c["sy"]
+    # 0.5 %: measured -0.07 % at 96 facets (-0.84 % at 48: the facet polygon's kinks; the
+    # polygon's own area is 0.07 % below 2 pi R t)
+    assert abs(r.peak_force / plateau - 1) < 5e-3
+    # the plateau is flat: the last two increments within 0.01 %
+    f = r.path["force"].to_numpy()
+    assert abs(f[-1] / f[-2] - 1) < 1e-4
+    # uniaxial elastic stiffness E A / H of the polygon (lateral free): 1e-3, measured
+    # -2.9e-4 (the facets' in-element membrane field on the kinked polygon)
+    assert r.stiffness == pytest.approx(c["E"] * c["area"] / c["H"], rel=1e-3)
+    # the base reaction balances the platen (1e-5 relative: Newton's tolerance 1e-6 on the
+    # residual vector)
+    base = np.unique(model.fixed[:, 0])[: len(model.platens[0].nodes)]
+    assert r.result.reactions[base, 2].sum() == pytest.approx(f[-1], rel=1e-5)
+    assert r.result.platen_forces[0] == pytest.approx(f[-1], rel=1e-12)
+
+
+def test_crush_runs_past_the_peak_in_large_rotations():
+    model, travel, c = _squash(n_circ=48, n_len=6)
+    r = crush(model, travel)
+    assert r.converged, r.message
+    f = r.path["force"].to_numpy()
+    # displacement control passes the force maximum: it lies inside the path and the force
+    # falls after it (the thick tube bulges once it yields: measured peak 0.97 of the plateau)
+    k = int(np.argmax(f))
+    assert 0 < k < len(f) - 1 and f[-1] < 0.99 * f[k]
+    assert r.peak_force < 2 * np.pi * c["R"] * c["t"] * c["sy"]
+    assert list(r.result.path.columns[-2:]) == ["travel", "force"]
+
+
+# ------------------------------------------------------------------ (b) buckling
+
+
+def _thin_cylinder(per_halfwave=4, halfwaves=8):
+    R, t, E, nu = 0.03, 3e-4, 2.5e9, 0.3
+    hw = halfwave(R, t, nu)
+    h = hw / per_halfwave
+    nodes, ids, tri = _tube(R, halfwaves * hw, int(round(2 * np.pi * R / h)),
+                            int(round(halfwaves * per_halfwave)))
+    fixed = [(n, k) for n in ids[0] for k in range(6)]  # base clamped
+    return nodes, ids, tri, fixed, dict(R=R, t=t, E=E, nu=nu)
+
+
+def test_platen_buckling_gives_the_classical_axial_load():
+    nodes, ids, tri, fixed, c = _thin_cylinder()
+    mat = Material(E=c["E"], nu=c["nu"])
+    m = ShellModel(nodes, tri, c["t"], mat, fixed=fixed,
+                   platens=(Platen(ids[-1], (0, 0, -1), 1e-4, "held"),))
+    b = buckle(m, n_modes=2)
+    pcl = 2 * np.pi * c["E"] * c["t"] ** 2 / np.sqrt(3 * (1 - c["nu"] ** 2))
+    # the factor is the platen force (N). Classical (Lorenz): a clamped finite cylinder's
+    # linear bifurcation lies a little above it, and the facets (4 per half-wave) raise it
+    # further (O(h^2) from above; measured +0.67 %, +2.3 % on the quarter-cylinder case of
+    # test_shell_buckling at this density): 2 % from above
+    assert 1.0 < b.critical / pcl < 1.02
+    # the same mesh under the equivalent line load (top laterally held, 1 N in total): the
+    # same pre-buckling state, but the mode's top edge is no longer held to one axial
+    # motion, so its factor is lower (measured 0.9928 of the classical load against 1.0067)
+    perim = np.linalg.norm(nodes[ids[-1]] - np.roll(nodes[ids[-1]], 1, axis=0), axis=1).sum()
+    top = [(n, k) for n in ids[-1] for k in (0, 1)]
+    ml = ShellModel(nodes, tri, c["t"], mat, fixed=fixed + top,
+                    loads=line_load(nodes, ids[-1], (0, 0, -1 / perim), closed=True))
+    bl = buckle(ml, n_modes=2)
+    assert 0.98 < bl.critical / pcl < b.critical / pcl
+    # pre-buckling: the platen's unit force gives the line load's state (the top moves
+    # uniformly under either by axisymmetry; 1e-3: the mesh's alternating diagonals make
+    # the line-loaded edge ripple by 1e-4, measured)
+    wz = b.prebuckling.displacement[ids[-1], 2]
+    assert np.allclose(wz, bl.prebuckling.displacement[ids[-1], 2], rtol=1e-3, atol=0)
+
+
+# ------------------------------------------------------------------ (c) pinched ring
+
+
+def test_ring_between_line_pads():
+    R, t, L, E = 0.05, 0.5e-3, 5e-3, 2e9
+    nc = 128
+    nodes, ids, tri = _tube(R, L, nc, 2)
+    top, bottom = ids[:, nc // 4], ids[:, 3 * nc // 4]
+    delta = 1e-4
+    m = ShellModel(nodes, tri, t, Material(E=E, nu=0.0),
+                   platens=(Platen(top, (0, -1, 0), delta, "held"),
+                            Platen(bottom, (0, 1, 0), 0.0, "held")))
+    r = solve(m)
+    F = r.platen_forces
+    # equilibrium: the two pads carry the same force (Newton-free linear solve: round-off)
+    assert F[1] == pytest.approx(F[0], rel=1e-9)
+    ref = (np.pi / 4 - 2 / np.pi) * F[0] * R**3 / (E * L * t**3 / 12)
+    # curved-beam bending only: the membrane and shear compliance are O((t/R)^2) = 1e-4;
+    # mesh: measured -0.20 % at 64 facets, -0.02 % at 128: 0.3 %
+    assert abs(delta / ref - 1) < 3e-3
+    assert list(r.path.columns[-3:]) == ["travel", "force", "force_1"]
+
+
+# ------------------------------------------------------------------ (d) pressure
+
+
+def _filled(pressure_of):
+    R, t, H, E, nu = 0.03, 3e-4, 0.03, 2.5e9, 0.3
+    nodes, ids, tri = _tube(R, H, 64, 20)
+    fixed = [(n, k) for n in ids[0] for k in range(6)]  # base clamped, top open and free
+    m = ShellModel(nodes, tri, t, Material(E=E, nu=nu), fixed=fixed,
+                   pressure=pressure_of(nodes, tri))
+    return m, solve(m), dict(R=R, t=t, H=H)
+
+
+def _membrane_vm(r):
+    """Per element the mean of the layers' von Mises stresses: the membrane stress, the
+    facets' small bending (+-2 % at the faces here) cancelling to first order."""
+    return r.layer_von_mises.mean(axis=1)
+
+
+def test_filled_cylinder_hoop_stress():
+    p = 2e3
+    m, r, c = _filled(lambda nodes, tri: p)
+    zc = m.nodes[m.triangles][:, :, 2].mean(1)
+    # four bending lengths 0.78 sqrt(R t) from the clamp, three from the open end (whose
+    # lumped half-row loads leave a discretisation boundary layer)
+    away = (zc > 0.4 * c["H"]) & (zc < 0.75 * c["H"])
+    hoop = p * c["R"] / c["t"]
+    # open cylinder: uniaxial hoop stress; 1.5 %: measured +1.0 %, the element fields being
+    # the maximum over the element's Gauss points (OPT's membrane field varies inside it)
+    assert np.allclose(_membrane_vm(r)[away] / hoop, 1.0, atol=1.5e-2)
+    # at the faces the facets' bending adds up to 2.3 % (measured): 3 %
+    assert np.allclose(r.von_mises[away] / hoop, 1.0, atol=3e-2)
+    # the hoop strain: radial displacement p R^2 / (E t) (1 %: measured -0.8 % and +0.5 %
+    # on alternate nodes of a ring, the mesh's alternating diagonals)
+    ring = np.flatnonzero((m.nodes[:, 2] > 0.4 * c["H"]) & (m.nodes[:, 2] < 0.75 * c["H"]))
+    x = m.nodes[ring] + r.displacement[ring, :3]
+    w = np.hypot(x[:, 0], x[:, 1]) - c["R"]
+    assert np.allclose(w / (p * c["R"] ** 2 / (m.material.E * c["t"])), 1.0, atol=1e-2)
+    # the pressure on a closed ring has no resultant: no net reaction (1e-9 of p A)
+    assert abs(r.reactions[:, :3].sum(0)).max() < 1e-9 * p * 2 * np.pi * c["R"] * c["H"]
+
+
+def test_hydrostatic_fill_hoop_stress():
+    rho, level = 1000.0, 0.03
+    m, r, c = _filled(lambda nodes, tri: hydrostatic_pressure(nodes, tri, density=rho,
+                                                              level=level))
+    z = m.nodes[m.triangles][:, :, 2]
+    away = (z.mean(1) > 0.4 * c["H"]) & (z.mean(1) < 0.75 * c["H"])
+    vm = _membrane_vm(r)[away]
+    hoop = rho * 9.81 * (level - z[away]) * c["R"] / c["t"]  # (k, 3) at the corners
+    # a linearly varying pressure has the membrane solution exactly (w^(4) = 0 away from the
+    # ends); the element's stress, the maximum over its Gauss points, lies between p R / t
+    # at its centroid and at its lowest corner (measured 1.007..1.036 of the first,
+    # 0.899..0.994 of the second): 0.5 % and 1 % margins
+    assert np.all(vm >= 0.995 * hoop.mean(1)) and np.all(vm <= 1.01 * hoop.max(1))
+    # the hoop strain at the nodes: w = p(z) R^2 / (E t) (1.5 %: measured -1.0 % .. +0.5 %,
+    # alternate nodes of a ring, as under the uniform pressure)
+    ring = np.flatnonzero((m.nodes[:, 2] > 0.4 * c["H"]) & (m.nodes[:, 2] < 0.75 * c["H"]))
+    x = m.nodes[ring] + r.displacement[ring, :3]
+    w = np.hypot(x[:, 0], x[:, 1]) - c["R"]
+    p = rho * 9.81 * (level - m.nodes[ring, 2])
+    assert np.allclose(w / (p * c["R"] ** 2 / (m.material.E * c["t"])), 1.0, atol=1.5e-2)
+
+
+# ------------------------------------------------------------------ bad input
+
+
+def test_bad_platens_are_input_errors():
+    nodes, ids, tri = _tube(0.02, 0.01, 12, 2)
+    mat = Material(E=1e9, nu=0.3)
+    with pytest.raises(InputError, match="also fixed"):
+        ShellModel(nodes, tri, 1e-3, mat, fixed=[(ids[-1, 0], 2)],
+                   platens=(Platen(ids[-1], (0, 0, -1), 1e-4),))
+    with pytest.raises(InputError, match="travel must be >= 0"):
+        Platen(ids[-1], (0, 0, -1), -1e-4)
+    with pytest.raises(InputError, match="lateral"):
+        Platen(ids[-1], (0, 0, -1), 1e-4, "glued")
+    m = ShellModel(nodes, tri, 1e-3, mat, fixed=[(n, 2) for n in ids[0]],
+                   platens=(Platen(ids[-1], (0, 0, -1), 0.0),))
+    with pytest.raises(InputError, match="travel must be > 0"):
+        crush(m, -1e-4)
+    with pytest.raises(ValueError, match="arc-length"):
+        solve(m, path="arc-length")
+    with pytest.raises(InputError, match="not supported by the CalculiX adapter"):
+        solve(m, backend="calculix")
