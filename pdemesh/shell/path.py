@@ -9,8 +9,8 @@ increment, 0 if unknown) and one column ``u[node,dof]`` per tracked (node, dof) 
 ``pdemesh.shell.model``); a model with platens adds ``travel`` (m, the first platen's) and
 ``force`` (N, its force along its direction), ``force_1``, ... for the others
 (``native.analysis.linearproblem.platen_columns``). ``limit_load_factor`` is the first
-maximum of the load factor along the path (a row followed by a smaller load factor), None if the load factor never decreases
-(always so under load control).
+maximum of the load factor along the path (a row followed by a smaller load factor), None if
+the load factor never decreases (always so under load control).
 """
 
 from __future__ import annotations
