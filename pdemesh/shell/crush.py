@@ -20,7 +20,7 @@ import pandas as pd
 from pdemesh.errors import InputError
 
 from .model import Material, ShellModel, ShellResult
-from .options import Newton
+from .options import Newton, gather
 
 DEFAULT_STEPS = 20  # initial travel increments (cut back and regrown by load control)
 
@@ -76,7 +76,9 @@ def crush(model: ShellModel, travel: float, *, imperfection: float | None = None
     geometry      "nonlinear" (large rotations: the test machine's crush, the default) or
                   "linear" (small displacements: the plastic limit load alone)
     newton        ``options.Newton`` (default ``load_steps=20``: the first travel increment)
-    section       ``options.Section``; ``options`` go to ``shell.solve``
+    section       ``options.Section``; ``options`` go to ``shell.solve`` (calculix: ``ccx``,
+                  ``threads``, ``timeout``, ``keep_dir``; its path comes from
+                  ``calculix.crush.crush_calculix``, one row per ccx increment)
     """
     from .solve import solve
 
@@ -86,8 +88,14 @@ def crush(model: ShellModel, travel: float, *, imperfection: float | None = None
         model = _imperfect(model, amp, backend, {})
     if newton is None and "load_steps" not in options:
         newton = Newton(load_steps=DEFAULT_STEPS)
-    res = solve(model, backend=backend, geometry=geometry, section=section, newton=newton,
-                **options)
+    section, newton, _ = gather(options, section, newton)
+    if backend == "calculix" and geometry == "nonlinear":
+        from .calculix.crush import crush_calculix
+
+        res = crush_calculix(model, section, newton, **options)
+    else:
+        res = solve(model, backend=backend, geometry=geometry, section=section,
+                    newton=newton, **options)
     elastic = replace(model, material=Material(model.material.E, model.material.nu,
                                                model.material.density),
                       fixed=model.fixed.copy(), loads=model.loads.copy())

@@ -73,8 +73,6 @@ def solve(
         raise ValueError("path='arc-length' with platens: not supported; the travel is the "
                          "load parameter (path='load': displacement control, which passes "
                          "a force peak)")
-    if backend == "calculix":
-        _calculix_supports(model)
     section, newton, arc_length = gather(options, section, newton, arc_length)
     if backend == "native":
         common = dict(raise_on_failure=raise_on_failure, **options)

@@ -20,6 +20,8 @@ from pathlib import Path
 
 import numpy as np
 
+from pdemesh.errors import InputError
+
 from ..model import DOF_PER_NODE, ShellModel
 
 
@@ -220,6 +222,8 @@ def write_deck(
         constrain(i + 1, fixed[i], nn[i])
     for k in np.flatnonzero(both.any(axis=1)):
         constrain(int(mid_id[k]), both[k], mid_normal[k])
+    platen_model, platen_step, ref_ids = _platen_lines(model, edges, mid_id, bc)
+    lines += platen_model
     if bc:
         lines.append("*BOUNDARY")
         lines += bc
@@ -246,19 +250,67 @@ def write_deck(
     if cload:
         lines.append("*CLOAD")
         lines += cload
-    lines += [
-        "*NSET, NSET=NCORNER, GENERATE",
-        f"1, {n}, 1",
-        "*NODE PRINT, NSET=NCORNER, FREQUENCY=100000",
-        "U",
-        "*NODE PRINT, NSET=NALL, FREQUENCY=100000",
-        "RF",
-        "*EL PRINT, ELSET=EALL, FREQUENCY=100000",
-        "S",
-    ]
-    if mat.plastic:
-        lines += ["*EL PRINT, ELSET=EALL, FREQUENCY=100000", "PEEQ"]
-    lines.append("*END STEP")
+    lines += platen_step + _pressure_lines(model) + _output_lines(n, mat.plastic)
     Path(path).write_text("\n".join(lines) + "\n")
     held = np.concatenate([fixed[:, :3], both[:, :3]])  # translational dofs held, ccx nodes
-    return {"n_mid": len(edges), "n_elements": m, "applied": applied, "held": held, **stats}
+    return {"n_mid": len(edges), "n_elements": m, "applied": applied, "held": held,
+            "platen_refs": ref_ids, **stats}
+
+
+def _output_lines(n: int, plastic: bool) -> list[str]:
+    """The step's print requests (U at the corner nodes, RF at all, S and PEEQ) and its end."""
+    lines = ["*NSET, NSET=NCORNER, GENERATE", f"1, {n}, 1",
+             "*NODE PRINT, NSET=NCORNER, FREQUENCY=100000", "U",
+             "*NODE PRINT, NSET=NALL, FREQUENCY=100000", "RF",
+             "*EL PRINT, ELSET=EALL, FREQUENCY=100000", "S"]
+    if plastic:
+        lines += ["*EL PRINT, ELSET=EALL, FREQUENCY=100000", "PEEQ"]
+    return lines + ["*END STEP"]
+
+
+def _pressure_lines(model: ShellModel) -> list[str]:
+    """``*DLOAD`` P of ``model.pressure`` (per element; corner values averaged); a positive
+    P on an S6 pushes along its normal (the right-hand rule of its node order), as the
+    model's pressure does (checked: an open cylinder expands under both)."""
+    if model.pressure is None:
+        return []
+    p = np.asarray(model.pressure, dtype=float)
+    p = np.broadcast_to(p.mean(axis=1) if p.ndim == 2 else p, (model.n_elements,))
+    return ["*DLOAD"] + [f"{e + 1}, P, {_fmt(v)}" for e, v in enumerate(p) if v != 0.0]
+
+
+def _platen_lines(model: ShellModel, edges, mid_id, bc: list[str]):
+    """The platens as ccx sees them: (model lines, step lines, reference node ids).
+
+    One reference node per platen (ids after the mid-side nodes), whose dof 1 is the travel
+    (free in the model, driven to ``travel`` in the step) and dofs 2, 3 held; each platen
+    node (corners and the mid-side nodes of edges between two of them) follows it by an
+    ``*EQUATION`` u_k - s u_ref,1 = 0 along the platen's axis k (d = s e_k: platens along a
+    global axis only); lateral "held" adds the node's other translations to ``bc``. The
+    third item, per platen (ccx ids of its nodes, k, s), gives its force: ccx's RF of a node
+    is its internal force, so the platen's force on the part is sum s RF_k over its nodes
+    (the reference node has no element: its RF is 0).
+    """
+    model_lines: list[str] = []
+    step: list[str] = []
+    refs = []
+    first = int(mid_id[-1]) + 1 if len(mid_id) else model.n_nodes + 1
+    for i, p in enumerate(model.platens):
+        d = np.asarray(p.direction)
+        k = int(np.argmax(np.abs(d)))
+        if abs(abs(d[k]) - 1.0) > 1e-12:
+            raise InputError("calculix: a platen's direction must be a global axis")
+        s, ref = float(np.sign(d[k])), first + i
+        on = np.zeros(model.n_nodes, dtype=bool)
+        on[list(p.nodes)] = True
+        ids = [n + 1 for n in p.nodes] + [int(mid_id[j]) for j in
+                                          np.flatnonzero(on[edges[:, 0]] & on[edges[:, 1]])]
+        model_lines += ["*NODE, NSET=NALL", f"{ref}, 0., 0., 0.", "*EQUATION"]
+        for nid in ids:
+            model_lines += ["2", f"{nid}, {k + 1}, 1., {ref}, 1, {_fmt(-s)}"]
+            if p.lateral == "held":
+                bc.extend(f"{nid}, {j + 1}, {j + 1}, 0." for j in range(3) if j != k)
+        bc.extend([f"{ref}, 2, 3, 0."])
+        step += ["*BOUNDARY", f"{ref}, 1, 1, {_fmt(p.travel)}"]
+        refs.append((np.array(ids), k, s))
+    return model_lines, step, refs

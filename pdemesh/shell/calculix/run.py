@@ -132,8 +132,7 @@ def solve_calculix(
         line_loads=line_loads, geometry=geometry,
     )
     proc, log, errors = _execute(exe, folder, threads, timeout)
-    dat = folder / f"{_JOB}.dat"
-    sta = folder / f"{_JOB}.sta"
+    dat, sta = folder / f"{_JOB}.dat", folder / f"{_JOB}.sta"
     iterations, total = parse_sta(sta.read_text()) if sta.exists() else (0, 0.0)
     finished = "Job finished" in log and proc.returncode == 0 and not errors
     data = parse_dat(dat.read_text()) if dat.exists() else {}
@@ -173,6 +172,7 @@ def solve_calculix(
         layer_von_mises=None if layer is None else layer[0],
         layer_max_shear=None if layer is None else layer[1],
         layer_plastic_strain=None if layer is None else layer[2],
+        platen_forces=fields.get("platen_forces"),
         load_factor=min(total, 1.0),
         path=lpath.frame([lpath.row(min(total, 1.0), disp, track, iterations)] if "U" in data
                          else [], track),
@@ -212,6 +212,8 @@ def _read_results(model: ShellModel, data: dict, info: dict, layers: int, stress
     try:
         n = model.n_nodes
         disp = np.zeros((n, DOF_PER_NODE))
+        platen = (_platen_forces(data, info["platen_refs"], n + info["n_mid"])
+                  if info["platen_refs"] else None)
         if "U" in data:
             U = data["U"]
             disp[U[:, 0].astype(np.int64) - 1, :3] = U[:, 1:4]
@@ -225,11 +227,25 @@ def _read_results(model: ShellModel, data: dict, info: dict, layers: int, stress
         else:
             nan = np.full(model.n_elements, np.nan)
             fields = {"von_mises": nan, "max_shear": nan.copy(), "plastic_strain": nan.copy()}
+        fields["platen_forces"] = platen
     except (KeyError, ValueError, IndexError) as exc:
         raise CalculixError(
             f"could not read ccx results ({exc}); files kept in {folder}", str(folder)
         ) from exc
     return disp, reac, fields
+
+
+def _platen_forces(data: dict, platens: list, n_ccx: int) -> np.ndarray:
+    """(k,) the platens' forces along their directions (N): sum s RF_k over each platen's
+    nodes (``deck._platen_lines``); the reference nodes' rows (ids above ``n_ccx``) are taken
+    out of ``data["RF"]``."""
+    RF = data.get("RF")
+    if RF is None:
+        return np.full(len(platens), np.nan)
+    ids = RF[:, 0].astype(np.int64)
+    out = np.array([s * RF[np.isin(ids, nodes), 1 + k].sum() for nodes, k, s in platens])
+    data["RF"] = RF[ids <= n_ccx]
+    return out
 
 
 def _check_equilibrium(model: ShellModel, reac: np.ndarray, folder: Path) -> None:

@@ -33,7 +33,7 @@ import scipy.sparse.linalg as spla
 from pdemesh.errors import ShellConvergenceError
 from pdemesh.shell import path as lpath
 from pdemesh.shell.model import ShellModel, ShellResult
-from pdemesh.shell.native.algebra.linsolve import NotPositiveDefinite, SPDSolver
+from pdemesh.shell.native.algebra.linsolve import NotPositiveDefinite, SPDSolver, SymmetricSolver
 from pdemesh.shell.native.analysis.nonlinear import NonlinearProblem, State
 from pdemesh.shell.options import Newton, Section, gather
 
@@ -83,11 +83,15 @@ class LoadPath:
 
 class TangentSolver:
     """du = K^-1 r for a problem's tangent: symmetric SPD (``SPDSolver``, pattern reused) or,
-    for problems whose exact tangent is not symmetric, SuperLU on the exact tangent."""
+    for problems whose exact tangent is not symmetric, SuperLU on the exact tangent. A
+    displacement-controlled problem (platens) whose tangent stops being positive definite
+    (a bifurcation of the perfect structure, passed by displacement control) is solved by
+    the symmetric indefinite ``SymmetricSolver``."""
 
     def __init__(self, problem):
         self.problem = problem
         self.spd = SPDSolver() if problem.symmetric else None
+        self.indefinite = None
 
     def __enter__(self):
         return self
@@ -95,11 +99,17 @@ class TangentSolver:
     def __exit__(self, *exc):
         if self.spd is not None:
             self.spd.close()
+        if self.indefinite is not None:
+            self.indefinite.close()
 
     def solve(self, state, r: np.ndarray) -> np.ndarray:
         p = self.problem
         if self.spd is not None and getattr(p, "reduced", False):  # platens: T^T K T itself
-            return self.spd.solve(p.tangent_upper(state), r)
+            try:
+                return self.spd.solve(p.tangent_upper(state), r)
+            except NotPositiveDefinite:
+                self.indefinite = self.indefinite or SymmetricSolver()
+                return self.indefinite.factorize(p.tangent(state)).solve(r)
         if self.spd is not None:
             return self.spd.solve(p.tangent_upper(state), p.full(r).ravel())[p.free]
         try:
