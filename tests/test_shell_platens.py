@@ -241,5 +241,41 @@ def test_bad_platens_are_input_errors():
         crush(m, -1e-4)
     with pytest.raises(ValueError, match="arc-length"):
         solve(m, path="arc-length")
-    with pytest.raises(InputError, match="not supported by the CalculiX adapter"):
-        solve(m, backend="calculix")
+    with pytest.raises(InputError, match="CalculiX \\*BUCKLE adapter"):
+        buckle(m, backend="calculix")
+
+
+# ------------------------------------------------------------------ CalculiX
+
+
+@pytest.mark.ccx
+def test_calculix_ring_between_line_pads(ccx):
+    R, t, L, E = 0.05, 0.5e-3, 5e-3, 2e9
+    nc = 64
+    nodes, ids, tri = _tube(R, L, nc, 2)
+    m = ShellModel(nodes, tri, t, Material(E=E, nu=0.0),
+                   platens=(Platen(ids[:, nc // 4], (0, -1, 0), 1e-4, "held"),
+                            Platen(ids[:, 3 * nc // 4], (0, 1, 0), 0.0, "held")))
+    rn, rc = solve(m), solve(m, backend="calculix", ccx=ccx)
+    # S6 against the facets, both near the closed form: 1 % (measured +0.24 %)
+    assert rc.platen_forces == pytest.approx(rn.platen_forces, rel=1e-2)
+    ref = (np.pi / 4 - 2 / np.pi) * R**3 / (E * L * t**3 / 12)
+    assert 1e-4 / rc.platen_forces[0] == pytest.approx(ref, rel=1e-2)  # measured -0.4 %
+
+
+@pytest.mark.ccx
+def test_calculix_pressure_expands_like_native(ccx):
+    nodes, ids, tri = _tube(0.03, 0.03, 32, 10)
+    fixed = [(n, k) for n in ids[0] for k in range(6)]
+    m = ShellModel(nodes, tri, 3e-4, Material(E=2.5e9, nu=0.3), fixed=fixed, pressure=2e3)
+    rows = slice(4, 8)  # mid-height rows, away from the clamp and the open end
+
+    def radial(r):
+        x = m.nodes + r.displacement[:, :3]
+        return (np.hypot(x[:, 0], x[:, 1]) - 0.03).reshape(11, 32)[rows].mean(1)
+
+    w = 2e3 * 0.03**2 / (2.5e9 * 3e-4)
+    # *DLOAD P along the normal like the native pressure; 2 %: measured native 0.987..1.005,
+    # ccx 0.989..0.998 of p R^2 / (E t) on this coarse mesh
+    assert np.allclose(radial(solve(m, backend="calculix", ccx=ccx)) / w, 1.0, atol=2e-2)
+    assert np.allclose(radial(solve(m)) / w, 1.0, atol=2e-2)

@@ -97,9 +97,10 @@ def solve(
 
 
 def _calculix_supports(model: ShellModel) -> None:
-    """InputError for what the CalculiX adapter does not write yet: platens and pressure."""
+    """InputError for what the CalculiX *BUCKLE adapter does not write yet: platens and
+    pressure (its static and NLGEOM decks have both)."""
     from pdemesh.errors import InputError
 
     if model.platens or model.pressure is not None:
-        raise InputError("backend='calculix': platens and pressure are not supported by the "
-                         "CalculiX adapter yet; use backend='native'")
+        raise InputError("backend='calculix' buckling: platens and pressure are not supported "
+                         "by the CalculiX *BUCKLE adapter yet; use backend='native'")
