@@ -4,7 +4,8 @@
     [model]          type = "container", thickness, rim_load, volume_target, stress_measure,
                      stress_fraction, backend, ks_rho, rim_zone, analysis, layers, load_steps,
                      ccx, membrane, buckling_min, buckling_modes, buckling_rho,
-                     [model.material], [model.rim_bead], [model.base_band]
+                     [model.material], [model.rim_bead], [model.base_band],
+                     [[model.load_cases]] (name, kind, ...: pdemesh.container.loadcases)
 
 Design variables: the geometric ones of :mod:`pdemesh.geometry`, plus ``thickness`` (the wall
 thickness in m), ``thickness_scale`` (a factor on ``[model] thickness``) and
@@ -18,6 +19,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from pdemesh.container.loadcases import parse_cases
 from pdemesh.errors import InputError, InputWarning
 from pdemesh.geometry import GeometryConfig, MeshSpec, parse_geometry
 from pdemesh.validate import Section
@@ -84,6 +86,7 @@ class ContainerSpec:
     material: MaterialSpec = MaterialSpec()
     rim_bead: BandSpec | None = None
     base_band: BandSpec | None = None
+    load_cases: tuple = ()  # [[model.load_cases]] (pdemesh.container.loadcases.LoadCase)
 
 
 @dataclass(frozen=True)
@@ -216,6 +219,7 @@ def _parse_model(raw, source: str) -> ContainerSpec:
         material=material,
         rim_bead=_parse_band(sec, "rim_bead"),
         base_band=_parse_band(sec, "base_band"),
+        load_cases=parse_cases(sec),
     )
     sec.done()
     return spec

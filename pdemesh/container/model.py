@@ -265,6 +265,7 @@ class ContainerModel(Model):
             else:
                 result = self._solve(model, backend, info, analysis)
             info.update(self._stress_outputs(wall, result, thick))
+            info.update(self._load_cases(model, wall, backend, analysis, info))
         info["seconds"] = time.perf_counter() - t0 - paused[0]
         return ContainerAnalysis(info, d, wall, model, result, self.zones(wall), buckling)
 
@@ -375,6 +376,23 @@ class ContainerModel(Model):
         out = {name: mask.astype(np.uint8) for name, mask in self.bands.items()}
         if self.spec.rim_zone > 0:
             out["rim_zone_excluded"] = (u_el > 1.0 - self.spec.rim_zone).astype(np.uint8)
+        return out
+
+    def _load_cases(self, model, wall: SurfaceMesh, backend: str, analysis: str,
+                    info: dict) -> dict:
+        """The outputs of ``[[model.load_cases]]`` on this design's shell model (its mesh,
+        supports, thickness and material; :mod:`pdemesh.container.loadcases`); none without."""
+        if not self.spec.load_cases:
+            return {}
+        from pdemesh.container import loadcases
+
+        rim = np.flatnonzero(wall.row == wall.row.max())
+        rim = rim[np.argsort(wall.uv[rim, 1])]
+        design = {"mass": info["mass"], "volume": info["volume"], "rim_load": self.spec.rim_load}
+        out: dict = {}
+        for case in self.spec.load_cases:
+            out.update(loadcases.evaluate(case, model, rim, lambda m: self._solve(
+                m, backend, {}, analysis), design))
         return out
 
     def _solve(self, model, backend: str, info: dict, analysis: str | None = None):

@@ -9,6 +9,7 @@ elements' stress) <= stress limit.
 
 from __future__ import annotations
 
+from pdemesh.container import loadcases
 from pdemesh.container.config import ContainerSpec
 from pdemesh.models.schema import Constraint, Output, Schema
 
@@ -79,6 +80,9 @@ def schema(spec: ContainerSpec) -> Schema:
         )
         constraints += (Constraint("buckling", "buckling_factor_ks", ">=", "buckling_min",
                                    "buckling factor >= minimum", shows="buckling_factor"),)
+    # [[model.load_cases]]: <case>.<output> (pdemesh.container.loadcases)
+    outputs += tuple(Output(name, label, unit) for name, label, unit in
+                     loadcases.outputs(spec.load_cases))
     bands = tuple(f"{name}_thickness" for name, _ in BANDS if getattr(spec, name) is not None)
     buckling = ("buckling_factor",) if spec.buckling_min is not None else ()
     summary = ("mass", "volume", "thickness", *bands, "stress", "stress_limit", *buckling,

@@ -1,0 +1,189 @@
+"""Load cases of the container: ``[[model.load_cases]]``, each evaluated on the design's mesh.
+
+One job: parse the cases (``parse_cases``) and evaluate them (``evaluate``) on the wall's shell
+model (mesh, thickness, supports built once per design by the container model), giving
+outputs named ``<case>.<output>`` (declared by ``outputs``, read by the container's schema).
+Kinds (SI units; docs/theory.md, "Rigid platens"):
+
+- ``rim_line``: the paper's line load ``load`` (N/m, default ``[model] rim_load``) down on
+  the rim, the study's analysis: ``max_shear``, ``max_von_mises``, ``max_displacement``;
+- ``stack``: ``count`` filled cups above this one (contents ``density`` kg/m^3 filling the
+  volume, plus the cup's mass) on the rim through a rigid lid (a platen held laterally),
+  linear elastic: ``load`` (N), ``max_shear``, ``max_displacement``, ``buckling_factor``
+  (the lid's buckling force over the load);
+- ``top_load``: the crush test, the rim platen driven to ``travel`` (m) in large rotations
+  with the material's plasticity (``shell.crush``): ``crush_load`` (N), ``travel_at_peak``
+  (m), ``stiffness`` (N/m, initial slope);
+- ``side_squeeze``: two opposed pads (lateral "held") of ``width`` (m, around the wall) and
+  ``height`` (m, up the wall) centred at ``at`` (m above the base) on the x axis, each
+  pressed in by ``travel`` (m), linear elastic: ``force`` (N per pad), ``stiffness`` (N/m,
+  pad force per closing 2 travel), ``max_shear``;
+- ``fill``: the contents' hydrostatic pressure (``density``, free surface ``level`` m above
+  the base, default the rim), the study's analysis: ``max_shear``, ``max_displacement``.
+
+Bad input is a one-line InputError (exit 2): an unknown kind, a count below 1, a pad
+outside the wall or on no node, a travel that is not positive.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from pdemesh.errors import InputError
+from pdemesh.validate import Section
+
+KINDS = ("rim_line", "stack", "top_load", "side_squeeze", "fill")
+OUTPUTS = {
+    "rim_line": (("max_shear", "Pa"), ("max_von_mises", "Pa"), ("max_displacement", "m")),
+    "stack": (("load", "N"), ("max_shear", "Pa"), ("max_displacement", "m"),
+              ("buckling_factor", "-")),
+    "top_load": (("crush_load", "N"), ("travel_at_peak", "m"), ("stiffness", "N/m")),
+    "side_squeeze": (("force", "N"), ("stiffness", "N/m"), ("max_shear", "Pa")),
+    "fill": (("max_shear", "Pa"), ("max_displacement", "m")),
+}
+GRAVITY = 9.81  # m/s^2, as pdemesh.shell.model.GRAVITY
+
+
+@dataclass(frozen=True)
+class LoadCase:
+    """One ``[[model.load_cases]]`` table (fields not used by its kind keep their defaults)."""
+
+    name: str
+    kind: str
+    load: float | None = None  # rim_line: N/m
+    count: int = 1  # stack: cups above
+    density: float = 1000.0  # stack, fill: contents (kg/m^3)
+    travel: float = 1e-3  # top_load, side_squeeze (m)
+    width: float = 0.02  # side_squeeze pads (m)
+    height: float = 0.02
+    at: float = 0.03
+    level: float | None = None  # fill: free surface above the base (m), default the rim
+    load_steps: int = 20  # top_load: initial travel increments
+
+
+def parse_cases(sec: Section) -> tuple[LoadCase, ...]:
+    """The cases of ``[[model.load_cases]]`` (empty when absent); InputError on bad input."""
+    raw = sec.get("load_cases", list, [])
+    cases, names = [], set()
+    for i, item in enumerate(raw):
+        s = Section(item if isinstance(item, dict) else {}, f"model.load_cases[{i}]", sec.source)
+        kind = s.choice("kind", KINDS, "rim_line") if isinstance(item, dict) else None
+        if kind is None or "kind" not in item:
+            raise s.err("kind", f"required, one of {', '.join(KINDS)}")
+        name = s.get("name", str, kind)
+        if name in names or not name.isidentifier():
+            raise s.err("name", f"must be a unique identifier, got {name!r}")
+        names.add(name)
+        d = LoadCase(name, kind)
+        case = LoadCase(
+            name, kind, load=_optional(s, "load"),
+            count=s.integer("count", d.count, lo=1),
+            density=s.finite("density", d.density, nonneg=True),
+            travel=s.finite("travel", d.travel, positive=True),
+            width=s.finite("width", d.width, positive=True),
+            height=s.finite("height", d.height, positive=True),
+            at=s.finite("at", d.at, nonneg=True),
+            level=_optional(s, "level"),
+            load_steps=s.integer("load_steps", d.load_steps, lo=1, hi=1000))
+        s.done()
+        cases.append(case)
+    return tuple(cases)
+
+
+def _optional(s: Section, key: str) -> float | None:
+    """A number >= 0, or None when the key is absent."""
+    s.used.add(key)
+    return s.finite(key, None, nonneg=True) if s.has(key) else None
+
+
+def outputs(cases) -> list[tuple[str, str, str]]:
+    """(name, label, SI unit) of every case output, ``<case>.<output>``."""
+    return [(f"{c.name}.{o}", f"{c.name}: {o.replace('_', ' ')}", unit)
+            for c in cases for o, unit in OUTPUTS[c.kind]]
+
+
+def _elastic(model):
+    from pdemesh.shell import Material
+
+    m = model.material
+    return replace(model, material=Material(m.E, m.nu, m.density), fixed=model.fixed.copy())
+
+
+def _pads(model, case: LoadCase):
+    """Node sets of the two pads at +x and -x; InputError outside the wall or on no node."""
+    z = model.nodes[:, 2]
+    lo, hi = case.at - case.height / 2, case.at + case.height / 2
+    if lo < z.min() - 1e-12 or hi > z.max() + 1e-12:
+        raise InputError(f"load case {case.name!r}: pads from {lo:.4g} to {hi:.4g} m lie "
+                         f"outside the wall ({z.min():.4g} to {z.max():.4g} m)")
+    r = np.hypot(model.nodes[:, 0], model.nodes[:, 1])
+    phi = np.arctan2(model.nodes[:, 1], model.nodes[:, 0])
+    band = (z >= lo) & (z <= hi) & ~np.isin(np.arange(len(z)), model.fixed[:, 0])
+    pads = []
+    for centre in (0.0, np.pi):
+        arc = r * np.abs(np.angle(np.exp(1j * (phi - centre))))
+        nodes = np.flatnonzero(band & (arc <= case.width / 2))
+        if not len(nodes):
+            raise InputError(f"load case {case.name!r}: a pad holds no node of the mesh")
+        pads.append(nodes)
+    return pads
+
+
+def _platen_model(model, platens):
+    return replace(model, loads=np.zeros_like(model.loads), fixed=model.fixed.copy(),
+                   platens=tuple(platens))
+
+
+def evaluate(case: LoadCase, model, rim: np.ndarray, solve_study, info: dict) -> dict:
+    """The outputs ``<case>.<output>`` of one case on the wall's shell model ``model`` (its
+    supports, thickness and material; loads replaced), ``rim`` its rim nodes in order around
+    the ring. ``solve_study(model)`` runs the study's own analysis; ``info`` holds the
+    design's ``mass`` (kg), ``volume`` (m^3) and ``rim_load`` (N/m, the default line load)."""
+    from pdemesh.shell import Platen, buckle, crush, hydrostatic_pressure, line_load, solve
+
+    k, out = case.kind, {}
+    if k in ("rim_line", "fill"):
+        if k == "rim_line":
+            q = case.load if case.load is not None else info["rim_load"]
+            m = replace(model, loads=line_load(model.nodes, rim, (0, 0, -q), closed=True))
+        else:
+            level = case.level if case.level is not None else float(model.nodes[:, 2].max())
+            p = hydrostatic_pressure(model.nodes, model.triangles, density=case.density,
+                                     level=level)
+            m = replace(model, loads=np.zeros_like(model.loads),
+                        pressure=p * _outward(model)[:, None])
+        r = solve_study(m)
+        out.update(max_shear=r.max_max_shear, max_von_mises=r.max_von_mises,
+                   max_displacement=float(np.linalg.norm(r.displacement[:, :3], axis=1).max()))
+    elif k == "stack":
+        weight = case.count * (info["mass"] + case.density * info["volume"]) * GRAVITY
+        m = _platen_model(_elastic(model), [Platen(rim, (0, 0, -1), 1e-4, "held")])
+        r = solve(m)
+        s = weight / float(r.platen_forces[0])  # linear: scale the unit-travel state
+        out.update(load=weight, max_shear=s * r.max_max_shear,
+                   max_displacement=s * float(np.linalg.norm(r.displacement[:, :3], axis=1).max()),
+                   buckling_factor=buckle(m, n_modes=1).critical / weight)
+    elif k == "top_load":
+        m = _platen_model(model, [Platen(rim, (0, 0, -1), 0.0, "held")])
+        c = crush(m, case.travel, load_steps=case.load_steps)
+        out.update(crush_load=c.peak_force, travel_at_peak=c.travel_at_peak,
+                   stiffness=c.stiffness)
+    else:  # side_squeeze
+        a, b = _pads(model, case)
+        m = _platen_model(_elastic(model), [Platen(a, (-1, 0, 0), case.travel, "held"),
+                                            Platen(b, (1, 0, 0), case.travel, "held")])
+        r = solve(m)
+        f = float(r.platen_forces.mean())
+        out.update(force=f, stiffness=f / (2 * case.travel), max_shear=r.max_max_shear)
+    return {f"{case.name}.{key}": float(v) for key, v in out.items()}
+
+
+def _outward(model) -> np.ndarray:
+    """(m,) +1 where the element normal points away from the axis (the contents then push
+    along it), -1 where it points inwards."""
+    p = model.nodes[model.triangles]
+    n = np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])
+    c = p.mean(axis=1)
+    return np.where(np.einsum("ij,ij->i", n[:, :2], c[:, :2]) >= 0, 1.0, -1.0)

@@ -1,0 +1,73 @@
+"""Load cases of the container (``[[model.load_cases]]``): every kind on one small design,
+the schema's ``<case>.<output>`` names, and the bad inputs of the issue (one-line InputError).
+The analyses themselves are checked against closed forms in tests/test_shell_platens.py."""
+
+import copy
+
+import numpy as np
+import pytest
+
+from pdemesh.container import ContainerModel, parse
+from pdemesh.errors import InputError
+from pdemesh.studyfile import read_study_file
+
+RAW = read_study_file("tests/data/cup.toml").model_sections
+CASES = [
+    {"name": "rim", "kind": "rim_line", "load": 30.0},
+    {"name": "stack", "kind": "stack", "count": 30},
+    {"name": "top_load", "kind": "top_load", "travel": 2e-4, "load_steps": 4},
+    {"name": "squeeze", "kind": "side_squeeze", "width": 0.01, "height": 0.01, "at": 0.03,
+     "travel": 1e-4},
+    {"name": "fill", "kind": "fill", "density": 1000.0},
+]
+
+
+def cfg(cases, n_triangles=600):
+    raw = copy.deepcopy(RAW)
+    raw["mesh"]["n_triangles"] = n_triangles
+    raw["model"]["load_cases"] = cases
+    return parse(raw, "cases.toml")
+
+
+@pytest.fixture(scope="module")
+def analysed():
+    model = ContainerModel(cfg(CASES))
+    return model, model.analyse()
+
+
+def test_every_case_gives_its_declared_outputs(analysed):
+    model, a = analysed
+    names = {o.name for o in model.schema.outputs}
+    for case in ("rim.max_shear", "stack.buckling_factor", "top_load.crush_load",
+                 "top_load.stiffness", "squeeze.stiffness", "fill.max_shear"):
+        assert case in names and np.isfinite(a.info[case]) and a.info[case] > 0, case
+    # the paper's line load, doubled: its stresses in the default analysis double too (linear
+    # elastic-plastic below yield: 1e-6, Newton's tolerance)
+    assert a.info["rim.max_shear"] == pytest.approx(2 * a.info["max_shear"], rel=1e-5)
+    # thirty filled 150 ml cups weigh about 45 N (the issue's 47 N with the cups' mass)
+    assert 40 < a.info["stack.load"] < 60
+    # the crush test's initial slope is the elastic platen stiffness, which the stack shares
+    stack_k = a.info["stack.load"] / a.info["stack.max_displacement"]
+    assert a.info["top_load.stiffness"] == pytest.approx(stack_k, rel=0.05)
+
+
+def test_no_load_cases_keeps_the_schema():
+    plain = ContainerModel(cfg([]))
+    assert not any("." in o.name for o in plain.schema.outputs)
+
+
+@pytest.mark.parametrize("case, match", [
+    ({"name": "x", "kind": "drop"}, "kind"),
+    ({"name": "s", "kind": "stack", "count": 0}, "count"),
+    ({"name": "t", "kind": "top_load", "travel": -1e-3}, "travel"),
+])
+def test_bad_cases_are_input_errors(case, match):
+    with pytest.raises(InputError, match=match):
+        cfg([case])
+
+
+def test_pads_outside_the_wall_are_input_errors():
+    model = ContainerModel(cfg([{"name": "sq", "kind": "side_squeeze", "at": 0.054,
+                                 "height": 0.01}]))
+    with pytest.raises(InputError, match="outside the wall"):
+        model.analyse()
