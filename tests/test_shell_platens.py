@@ -157,6 +157,12 @@ def test_ring_between_line_pads():
     # mesh: measured -0.20 % at 64 facets, -0.02 % at 128: 0.3 %
     assert abs(delta / ref - 1) < 3e-3
     assert list(r.path.columns[-3:]) == ["travel", "force", "force_1"]
+    # crush with the first buckling mode under the pad force as an imperfection (1 % of the
+    # wall): in large rotations the small squeeze (delta = 0.002 R) stays near the linear
+    # force (2 %: measured -0.14 %)
+    c = crush(m, delta, imperfection=0.01 * t, load_steps=2)
+    assert c.converged and c.imperfection == 0.01 * t
+    assert c.peak_force == pytest.approx(F[0], rel=2e-2)
 
 
 # ------------------------------------------------------------------ (d) pressure

@@ -54,12 +54,13 @@ def _driven(model: ShellModel, travel: float) -> ShellModel:
     return replace(model, platens=platens, fixed=model.fixed.copy(), loads=model.loads.copy())
 
 
-def _imperfect(model: ShellModel, amplitude: float, backend: str, options: dict) -> ShellModel:
-    """The model with its first buckling mode under the platens (unit platen force) added to
-    its nodes, scaled to a largest translation ``amplitude`` (m; its sign flips the mode)."""
+def _imperfect(model: ShellModel, amplitude: float) -> ShellModel:
+    """The model with its first buckling mode under the platens (unit platen force, native
+    buckling: ccx's ``*BUCKLE`` has no platens) added to its nodes, scaled to a largest
+    translation ``amplitude`` (m; its sign flips the mode)."""
     from .buckling import buckle, imperfect
 
-    b = buckle(model, n_modes=1, backend=backend, **options)
+    b = buckle(model, n_modes=1)
     if not len(b.load_factors):
         raise InputError("crush: no buckling mode under the platens for the imperfection")
     return imperfect(model, b.modes[0], amplitude)
@@ -70,8 +71,8 @@ def crush(model: ShellModel, travel: float, *, imperfection: float | None = None
           section=None, **options) -> CrushResult:
     """Press the first platen of ``model`` to ``travel`` (m) and record force against travel.
 
-    imperfection  None, or the amplitude (m) of the first buckling mode (``buckle`` of the
-                  model under a unit platen force) added to the nodes
+    imperfection  None, or the amplitude (m) of the first buckling mode (native ``buckle`` of
+                  the model under a unit platen force) added to the nodes
     backend       "native" or "calculix" (NLGEOM)
     geometry      "nonlinear" (large rotations: the test machine's crush, the default) or
                   "linear" (small displacements: the plastic limit load alone)
@@ -83,9 +84,12 @@ def crush(model: ShellModel, travel: float, *, imperfection: float | None = None
     from .solve import solve
 
     model = _driven(model, travel)
+    if backend == "calculix" and geometry != "nonlinear":
+        raise InputError("crush: backend='calculix' runs the NLGEOM crush only "
+                         "(geometry='nonlinear')")
     amp = 0.0 if imperfection is None else float(imperfection)
     if amp:
-        model = _imperfect(model, amp, backend, {})
+        model = _imperfect(model, amp)
     if newton is None and "load_steps" not in options:
         newton = Newton(load_steps=DEFAULT_STEPS)
     section, newton, _ = gather(options, section, newton)
