@@ -67,7 +67,6 @@ def test_bad_cases_are_input_errors(case, match):
 
 
 def test_pads_outside_the_wall_are_input_errors():
-    model = ContainerModel(cfg([{"name": "sq", "kind": "side_squeeze", "at": 0.054,
-                                 "height": 0.01}]))
     with pytest.raises(InputError, match="outside the wall"):
-        model.analyse()
+        ContainerModel(cfg([{"name": "sq", "kind": "side_squeeze", "at": 0.054,
+                             "height": 0.01}]))

@@ -92,6 +92,17 @@ def parse_cases(sec: Section) -> tuple[LoadCase, ...]:
     return tuple(cases)
 
 
+def check_cases(cases, z_base: float, z_rim: float, source: str) -> None:
+    """InputError when a side-squeeze pad lies outside the wall's height (m, of the start
+    design, from the base ring to the rim ring)."""
+    for c in cases:
+        lo, hi = c.at - c.height / 2, c.at + c.height / 2
+        if c.kind == "side_squeeze" and (lo < z_base - 1e-12 or hi > z_rim + 1e-12):
+            raise InputError(f"pads from {lo:.4g} to {hi:.4g} m lie outside the wall "
+                             f"({z_base:.4g} to {z_rim:.4g} m)", source=source,
+                             key=f"model.load_cases.{c.name}")
+
+
 def _optional(s: Section, key: str) -> float | None:
     """A number >= 0, or None when the key is absent."""
     s.used.add(key)

@@ -29,6 +29,7 @@ import numpy as np
 
 from pdemesh.container import bands, resources
 from pdemesh.container.config import ContainerConfig, ContainerSpec, calculix_path
+from pdemesh.container.loadcases import check_cases
 from pdemesh.container.measures import Measures, measure
 from pdemesh.container.outputs import schema
 from pdemesh.container.probes import ProbeBases, analyse_group, model_tag, run_to_end
@@ -108,6 +109,8 @@ class ContainerModel(Model):
         except GeometryError as exc:
             raise InputError(f"the start design is not a valid container: {exc}",
                              source=cfg.source, key="variables") from None
+        z = np.concatenate([d.curves["p0"].samples[:, 2], d.curves["p1"].samples[:, 2]])
+        check_cases(self.spec.load_cases, float(z.min()), float(z.max()), cfg.source)
         self.band_rows = dict(zip(edges, self.base_mesh.knot_rows, strict=True))
         self.bands = bands.masks(self.base_mesh, self.band_rows)  # name -> element mask
         # what FD probes reuse from their base point: modes and factorised stiffness; the tag
