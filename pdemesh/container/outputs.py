@@ -81,10 +81,13 @@ def schema(spec: ContainerSpec) -> Schema:
         constraints += (Constraint("buckling", "buckling_factor_ks", ">=", "buckling_min",
                                    "buckling factor >= minimum", shows="buckling_factor"),)
     # [[model.load_cases]]: <case>.<output> (pdemesh.container.loadcases)
-    outputs += tuple(Output(name, label, unit) for name, label, unit in
-                     loadcases.outputs(spec.load_cases))
+    shown = {"Pa": ("MPa", 1e-6), "m": ("mm", 1e3), "N/m": ("N/mm", 1e-3)}
+    outputs += tuple(Output(name, label, unit, *shown.get(unit, (None, 1.0))) for
+                     name, label, unit in loadcases.outputs(spec.load_cases))
     bands = tuple(f"{name}_thickness" for name, _ in BANDS if getattr(spec, name) is not None)
     buckling = ("buckling_factor",) if spec.buckling_min is not None else ()
+    cases = tuple(name for name, _, _ in loadcases.outputs(spec.load_cases))
     summary = ("mass", "volume", "thickness", *bands, "stress", "stress_limit", *buckling,
-               "max_shear", "max_displacement", "deflection_ratio", "min_alpha", "n_triangles")
+               "max_shear", "max_displacement", "deflection_ratio", "min_alpha", "n_triangles",
+               *cases)
     return Schema(outputs, "mass", constraints, summary, objective_label="mass / start mass")
