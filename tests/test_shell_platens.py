@@ -93,6 +93,10 @@ def test_crush_runs_past_the_peak_in_large_rotations():
     assert 0 < k < len(f) - 1 and f[-1] < 0.99 * f[k]
     assert r.peak_force < 2 * np.pi * c["R"] * c["t"] * c["sy"]
     assert list(r.result.path.columns[-2:]) == ["travel", "force"]
+    # the arc-length follower on the platen force finds the same peak (1 %: the increments
+    # of displacement control sample the peak, the follower locates it; measured +0.19 %)
+    a = crush(model, travel, path="arc-length", load_steps=8, max_steps=12)
+    assert a.peak_force == pytest.approx(r.peak_force, rel=1e-2)
 
 
 # ------------------------------------------------------------------ (b) buckling

@@ -20,9 +20,10 @@ import pandas as pd
 from pdemesh.errors import InputError
 
 from .model import Material, ShellModel, ShellResult
-from .options import Newton, gather
+from .options import ArcLength, Newton, gather
 
 DEFAULT_STEPS = 20  # initial travel increments (cut back and regrown by load control)
+ARC_STEPS = 100  # arc-length increments of path="arc-length" (ArcLength.max_steps)
 
 
 @dataclass
@@ -66,6 +67,35 @@ def _imperfect(model: ShellModel, amplitude: float) -> ShellModel:
     return imperfect(model, b.modes[0], amplitude)
 
 
+def _arc_crush(model: ShellModel, section, newton: Newton, arc: ArcLength,
+               force_scale: float) -> ShellResult:
+    """The crush by arc-length on the platen force (large rotations): the moving platens carry
+    ``force_scale`` (N, the elastic force at the full travel) times the load factor, the path
+    follower (``native.analysis.pathfollow.arc_length``) passes the force peak and the
+    snap-backs of the force-travel curve; rows with travel (m, the first platen's, from its
+    first node along its direction) and force (N). It runs ``max_steps`` increments (the
+    force never reaches ``force_scale`` past a peak); rows beyond the travel are dropped."""
+    from .native.analysis.nonlinear import NonlinearProblem
+    from .native.analysis.pathfollow import arc_length
+
+    problem = NonlinearProblem(model, section, platens="force")
+    problem.f_ref = problem.f_ref * force_scale
+    p = model.platens[0]
+    node = p.nodes[0]
+    track = [(node, k) for k in range(3)]
+    with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+        out = arc_length(problem, load_steps=newton.load_steps, max_steps=arc.max_steps,
+                         tol=newton.tol, max_iterations=newton.max_iterations,
+                         desired_iterations=arc.desired_iterations, max_arc=arc.max_arc,
+                         psi=arc.psi, max_cutbacks=newton.max_cutbacks, track=track)
+    frame = out.path.iloc[1:].copy()
+    frame["travel"] = sum(frame[f"u[{node},{k}]"] * p.direction[k] for k in range(3))
+    frame["force"] = frame["load_factor"] * force_scale
+    res = problem.result(out.state, out.load_factor, converged=True, message=out.message,
+                         path=frame)
+    return res
+
+
 def crush(model: ShellModel, travel: float, *, imperfection: float | None = None,
           backend: str = "native", geometry: str = "nonlinear", newton: Newton | None = None,
           section=None, **options) -> CrushResult:
@@ -77,6 +107,9 @@ def crush(model: ShellModel, travel: float, *, imperfection: float | None = None
     geometry      "nonlinear" (large rotations: the test machine's crush, the default) or
                   "linear" (small displacements: the plastic limit load alone)
     newton        ``options.Newton`` (default ``load_steps=20``: the first travel increment)
+    options       ``path="arc-length"`` (native): the path follower on the platen force,
+                  which passes snap-backs of the force-travel curve (``ArcLength`` options:
+                  ``max_steps`` 100, ...)
     section       ``options.Section``; ``options`` go to ``shell.solve`` (calculix: ``ccx``,
                   ``threads``, ``timeout``, ``keep_dir``; its path comes from
                   ``calculix.crush.crush_calculix``, one row per ccx increment)
@@ -92,11 +125,15 @@ def crush(model: ShellModel, travel: float, *, imperfection: float | None = None
         model = _imperfect(model, amp)
     if newton is None and "load_steps" not in options:
         newton = Newton(load_steps=DEFAULT_STEPS)
-    section, newton, _ = gather(options, section, newton)
+    steps = None if "max_steps" in options else ArcLength(max_steps=ARC_STEPS)
+    section, newton, arc_options = gather(options, section, newton, steps)
+    arc = options.pop("path", "load") == "arc-length"
     if backend == "calculix" and geometry == "nonlinear":
         from .calculix.crush import crush_calculix
 
         res = crush_calculix(model, section, newton, **options)
+    elif arc:
+        res = None
     else:
         res = solve(model, backend=backend, geometry=geometry, section=section,
                     newton=newton, **options)
@@ -105,8 +142,11 @@ def crush(model: ShellModel, travel: float, *, imperfection: float | None = None
                       fixed=model.fixed.copy(), loads=model.loads.copy())
     lin = solve(elastic, backend=backend, section=section, **options)
     stiffness = float(lin.platen_forces[0]) / float(travel)
+    if arc:
+        res = _arc_crush(model, section, newton, arc_options, stiffness * travel)
     path = pd.concat([pd.DataFrame({"travel": [0.0], "force": [0.0]}),
                       res.path[["travel", "force"]]], ignore_index=True)
+    path = path[path["travel"] <= travel * (1 + 1e-9)].reset_index(drop=True)
     k = int(np.argmax(path["force"].to_numpy()))
     return CrushResult(float(path["force"].iloc[k]), float(path["travel"].iloc[k]), stiffness,
                        path, res, bool(res.converged), res.message, amp)

@@ -116,10 +116,13 @@ class NonlinearProblem:
     (``pdemesh.shell.options.Section``; or its fields as keywords).
     """
 
-    def __init__(self, model: ShellModel, section: Section | None = None, **keywords):
+    def __init__(self, model: ShellModel, section: Section | None = None, *,
+                 platens: str = "travel", **keywords):
         section = section_from(section, keywords, "NonlinearProblem")  # the old keywords work too
         self.model = model
-        self.d = d = Discretisation(model, section)
+        # platens (``platens.Reduction``): "travel" drives them (load control by travel),
+        # "force" loads the moving ones by a unit force each (arc-length on the platen force)
+        self.d = d = Discretisation(model, section, platens=platens)
         self.el = el = d.el
         self.local = el.local
         self.ndof = d.ndof
