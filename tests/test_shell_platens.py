@@ -289,3 +289,30 @@ def test_calculix_pressure_expands_like_native(ccx):
     # ccx 0.989..0.998 of p R^2 / (E t) on this coarse mesh
     assert np.allclose(radial(solve(m, backend="calculix", ccx=ccx)) / w, 1.0, atol=2e-2)
     assert np.allclose(radial(solve(m)) / w, 1.0, atol=2e-2)
+
+
+@pytest.mark.slow
+@pytest.mark.ccx
+def test_cup_wall_crush_native_against_calculix(ccx):
+    """The cone wall of the container study (1.5k triangles, its first buckling mode under
+    the platen at 0.05 t) crushed to 0.2 mm, 10 increments, 4 layers: CalculiX NLGEOM against
+    the native displacement control (ccx about a minute on a quiet machine). The comparison
+    to the peak and past it is benchmarks/bench_shell_crush.py."""
+    from dataclasses import replace
+
+    from pdemesh.shell import imperfect
+    from pdemesh.verification.plastic import THICKNESS, container_wall
+
+    m, rim = container_wall("cone", 1500, 0.0)
+    m = replace(m, loads=np.zeros_like(m.loads),
+                platens=(Platen(rim, (0, 0, -1), 1e-3, "held"),))
+    model = imperfect(m, buckle(m, n_modes=1).modes[0], 0.05 * THICKNESS)
+    kw = dict(load_steps=10, layers=4)
+    rn = crush(model, 2e-4, **kw)
+    rc = crush(model, 2e-4, backend="calculix", ccx=ccx, **kw)
+    assert rn.converged and rc.converged, rc.message
+    # the initial slope: 1 % (measured 0.3 %)
+    assert rc.stiffness == pytest.approx(rn.stiffness, rel=1e-2)
+    # the force at the end of the travel, where the wall has begun to bend over: 2 %
+    # (measured 0.3 %, 470.8 N native and 469.4 N ccx, in the benchmark's finer increments)
+    assert rc.path["force"].iloc[-1] == pytest.approx(rn.path["force"].iloc[-1], rel=2e-2)
