@@ -12,6 +12,8 @@ and the bad inputs of the issue (one-line InputError).
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
@@ -252,7 +254,7 @@ def test_bad_platens_are_input_errors():
     with pytest.raises(ValueError, match="arc-length"):
         solve(m, path="arc-length")
     with pytest.raises(InputError, match="CalculiX \\*BUCKLE adapter"):
-        buckle(m, backend="calculix")
+        buckle(replace(m, pressure=1.0), backend="calculix")
 
 
 # ------------------------------------------------------------------ CalculiX
@@ -298,8 +300,6 @@ def test_cup_wall_crush_native_against_calculix(ccx):
     the platen at 0.05 t) crushed to 0.2 mm, 10 increments, 4 layers: CalculiX NLGEOM against
     the native displacement control (ccx about a minute on a quiet machine). The comparison
     to the peak and past it is benchmarks/bench_shell_crush.py."""
-    from dataclasses import replace
-
     from pdemesh.shell import imperfect
     from pdemesh.verification.plastic import THICKNESS, container_wall
 
@@ -316,3 +316,21 @@ def test_cup_wall_crush_native_against_calculix(ccx):
     # the force at the end of the travel, where the wall has begun to bend over: 2 %
     # (measured 0.3 %, 470.8 N native and 469.4 N ccx, in the benchmark's finer increments)
     assert rc.path["force"].iloc[-1] == pytest.approx(rn.path["force"].iloc[-1], rel=2e-2)
+
+
+@pytest.mark.slow
+@pytest.mark.ccx
+def test_calculix_buckle_with_a_platen(ccx):
+    """*BUCKLE of the thin clamped cylinder under a unit platen force (the reference node
+    loaded by *CLOAD): near the classical load, as the native factor (coarse: 3 cells per
+    half-wave, 4 half-waves long, 2.6k triangles; ccx 25 s)."""
+    nodes, ids, tri, fixed, c = _thin_cylinder(3, 4)
+    m = ShellModel(nodes, tri, c["t"], Material(E=c["E"], nu=c["nu"]), fixed=fixed,
+                   platens=(Platen(ids[-1], (0, 0, -1), 1e-4, "held"),))
+    pcl = 2 * np.pi * c["E"] * c["t"] ** 2 / np.sqrt(3 * (1 - c["nu"] ** 2))
+    bc = buckle(m, n_modes=2, backend="calculix", ccx=ccx)
+    # S6 is quadratic: 1.0185 of the classical load (measured); the native facets 1.0438 on
+    # this coarse mesh; the clamped finite cylinder lies above the classical value: 0 .. 3 %
+    # for S6, 5 % between the two
+    assert 1.0 < bc.critical / pcl < 1.03
+    assert buckle(m, n_modes=2).critical == pytest.approx(bc.critical, rel=5e-2)

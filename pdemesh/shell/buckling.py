@@ -82,7 +82,7 @@ def buckle(
         from .calculix.buckle import buckle_calculix
         from .solve import _calculix_supports
 
-        _calculix_supports(model)
+        _calculix_supports(model, reverse)
 
         return buckle_calculix(model, n_modes=n_modes, reverse=reverse, **options)
     raise ValueError(f"unknown buckling backend {backend!r}; valid: {', '.join(BACKENDS)}")

@@ -96,11 +96,14 @@ def solve(
     raise ValueError(f"unknown shell backend {backend!r}; valid: {', '.join(BACKENDS)}")
 
 
-def _calculix_supports(model: ShellModel) -> None:
-    """InputError for what the CalculiX *BUCKLE adapter does not write yet: platens and
-    pressure (its static and NLGEOM decks have both)."""
+def _calculix_supports(model: ShellModel, reverse: bool = False) -> None:
+    """InputError for what the CalculiX *BUCKLE adapter does not write yet: pressure, and
+    platens under the reversed load (a platen presses, it does not pull)."""
     from pdemesh.errors import InputError
 
-    if model.platens or model.pressure is not None:
-        raise InputError("backend='calculix' buckling: platens and pressure are not supported "
-                         "by the CalculiX *BUCKLE adapter yet; use backend='native'")
+    if model.pressure is not None:
+        raise InputError("backend='calculix' buckling: pressure is not supported by the "
+                         "CalculiX *BUCKLE adapter yet; use backend='native'")
+    if reverse and model.platens:
+        raise InputError("buckle: reverse=True with platens (a platen presses, it does not "
+                         "pull)")

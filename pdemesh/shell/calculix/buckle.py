@@ -43,7 +43,7 @@ _NUMBER = re.compile(r"^\s*(\d+)\s+(\S+)\s*$")
 
 def buckle_deck(model: ShellModel, path, *, n_modes: int, accuracy: float) -> None:
     """Write ``model`` as a ccx deck with one ``*BUCKLE`` step of ``n_modes`` factors."""
-    write_deck(model, path)
+    refs = write_deck(model, path)["platen_refs"]
     text = Path(path).read_text()
     head, step = text.split("*STEP", 1)
     lines = step.splitlines()
@@ -52,6 +52,10 @@ def buckle_deck(model: ShellModel, path, *, n_modes: int, accuracy: float) -> No
         i = lines.index("*CLOAD")
         j = next(k for k in range(i + 1, len(lines)) if lines[k].startswith("*"))
         cload = lines[i:j]
+    cload = cload or (["*CLOAD"] if refs else [])
+    # a moving platen carries its reference force (``_scaled``: the travel field holds it)
+    cload += [f"{ref}, 1, {p.travel:.12g}" for p, (*_, ref) in zip(model.platens, refs,
+                                                                     strict=True) if p.travel > 0]
     n = model.n_nodes
     ncv = max(4 * n_modes, 2 * n_modes + 10)
     body = [
@@ -122,6 +126,13 @@ def run_buckle(model: ShellModel, folder, *, n_modes: int = 6, accuracy: float =
                             f"{folder}", str(folder)) from exc
 
 
+def _scaled(model: ShellModel, base: np.ndarray, scale: float) -> ShellModel:
+    """The model under ``scale`` times the reference load: its loads ``base`` and, on every
+    moving platen, a force of ``scale`` N (carried to ``buckle_deck`` in the travel field)."""
+    platens = tuple(replace(p, travel=scale) if p.travel > 0 else p for p in model.platens)
+    return replace(model, loads=scale * base, platens=platens, fixed=model.fixed.copy())
+
+
 def buckle_calculix(
     model: ShellModel,
     *,
@@ -157,7 +168,7 @@ def buckle_calculix(
     if estimate is not None and not estimate > 0:
         raise ValueError(f"estimate must be > 0, got {estimate}")
     base = -model.loads if reverse else model.loads
-    if not np.any(base):
+    if not np.any(base) and not any(p.travel > 0 for p in model.platens):
         raise ValueError("buckle: the model has no load (model.loads is zero)")
     find_ccx(ccx)
     t0 = time.perf_counter()
@@ -166,7 +177,7 @@ def buckle_calculix(
     scale = 1.0 if estimate is None else estimate / target
     runs, accepted = [], False
     for k in range(max_runs):
-        lam, modes = run_buckle(replace(model, loads=scale * base), folder / f"run_{k}",
+        lam, modes = run_buckle(_scaled(model, base, scale), folder / f"run_{k}",
                                 n_modes=n_modes, accuracy=accuracy, ccx=ccx, threads=threads,
                                 timeout=timeout)
         runs.append({"scale": scale, "factors": (lam * scale).tolist()})

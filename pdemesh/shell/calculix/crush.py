@@ -38,7 +38,7 @@ def _path_outputs(deck: Path, n: int, platens: list) -> None:
     head = text[: text.index("*NSET, NSET=NCORNER, GENERATE")]
     lines = ["*NSET, NSET=NCORNER, GENERATE", f"1, {n}, 1",
              "*NODE PRINT, NSET=NCORNER, FREQUENCY=1", "U"]
-    for i, (ids, _, _) in enumerate(platens):
+    for i, (ids, *_) in enumerate(platens):
         lines += [f"*NSET, NSET=NP{i}"] + [f"{v}," for v in ids]
         lines += [f"*NODE PRINT, NSET=NP{i}, FREQUENCY=1", "RF"]
     deck.write_text(head + "\n".join(lines + ["*END STEP"]) + "\n")
@@ -58,7 +58,7 @@ def read_path(text: str, platens: list, travel: float):
         if cur[0] == "U":
             return a
         i = int(cur[0][2:])
-        _, k, s = platens[i]
+        _, k, s, _ = platens[i]
         forces.setdefault(cur[1], {})[i] = s * a[:, 1 + k].sum()
         return None
 

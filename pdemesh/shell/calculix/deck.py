@@ -283,11 +283,13 @@ def _platen_lines(model: ShellModel, edges, mid_id, bc: list[str]):
     """The platens as ccx sees them: (model lines, step lines, reference node ids).
 
     One reference node per platen (ids after the mid-side nodes), whose dof 1 is the travel
-    (free in the model, driven to ``travel`` in the step) and dofs 2, 3 held; each platen
+    (free in the model and driven to ``travel`` in the step; held when the travel is 0) and
+    dofs 2, 3 held; each platen
     node (corners and the mid-side nodes of edges between two of them) follows it by an
     ``*EQUATION`` u_k - s u_ref,1 = 0 along the platen's axis k (d = s e_k: platens along a
     global axis only); lateral "held" adds the node's other translations to ``bc``. The
-    third item, per platen (ccx ids of its nodes, k, s), gives its force: ccx's RF of a node
+    third item, per platen (ccx ids of its nodes, k, s, reference node id), gives its force:
+    ccx's RF of a node
     is its internal force, so the platen's force on the part is sum s RF_k over its nodes
     (the reference node has no element: its RF is 0).
     """
@@ -310,7 +312,10 @@ def _platen_lines(model: ShellModel, edges, mid_id, bc: list[str]):
             model_lines += ["2", f"{nid}, {k + 1}, 1., {ref}, 1, {_fmt(-s)}"]
             if p.lateral == "held":
                 bc.extend(f"{nid}, {j + 1}, {j + 1}, 0." for j in range(3) if j != k)
-        bc.extend([f"{ref}, 2, 3, 0."])
-        step += ["*BOUNDARY", f"{ref}, 1, 1, {_fmt(p.travel)}"]
-        refs.append((np.array(ids), k, s))
+        if p.travel > 0:  # driven in the step (a *BUCKLE step loads it by *CLOAD instead)
+            bc.extend([f"{ref}, 2, 3, 0."])
+            step += ["*BOUNDARY", f"{ref}, 1, 1, {_fmt(p.travel)}"]
+        else:  # stationary
+            bc.extend([f"{ref}, 1, 3, 0."])
+        refs.append((np.array(ids), k, s, ref))
     return model_lines, step, refs

@@ -243,7 +243,7 @@ def _platen_forces(data: dict, platens: list, n_ccx: int) -> np.ndarray:
     if RF is None:
         return np.full(len(platens), np.nan)
     ids = RF[:, 0].astype(np.int64)
-    out = np.array([s * RF[np.isin(ids, nodes), 1 + k].sum() for nodes, k, s in platens])
+    out = np.array([s * RF[np.isin(ids, nodes), 1 + k].sum() for nodes, k, s, _ in platens])
     data["RF"] = RF[ids <= n_ccx]
     return out
 
