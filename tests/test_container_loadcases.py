@@ -15,7 +15,8 @@ RAW = read_study_file("tests/data/cup.toml").model_sections
 CASES = [
     {"name": "rim", "kind": "rim_line", "load": 30.0},
     {"name": "stack", "kind": "stack", "count": 30},
-    {"name": "top_load", "kind": "top_load", "travel": 2e-4, "load_steps": 4},
+    {"name": "top_load", "kind": "top_load", "travel": 2e-4, "load_steps": 4,
+     "constrain": "crush_load", "min": 1.0},
     {"name": "squeeze", "kind": "side_squeeze", "width": 0.01, "height": 0.01, "at": 0.03,
      "travel": 1e-4},
     {"name": "fill", "kind": "fill", "density": 1000.0},
@@ -51,6 +52,15 @@ def test_every_case_gives_its_declared_outputs(analysed):
     assert a.info["top_load.stiffness"] == pytest.approx(stack_k, rel=0.05)
 
 
+def test_a_case_output_can_be_constrained(analysed):
+    model, a = analysed
+    con = {c.name: c for c in model.schema.constraints}["top_load.crush_load"]
+    assert (con.sense, con.limit) == (">=", "top_load.crush_load_limit")
+    assert a.info["top_load.crush_load_limit"] == 1.0
+    # normalised like every relative constraint: 1 - value / limit <= 0 when met
+    assert con.value(a.info) == pytest.approx(1 - a.info["top_load.crush_load"], rel=1e-12)
+
+
 def test_no_load_cases_keeps_the_schema():
     plain = ContainerModel(cfg([]))
     assert not any("." in o.name for o in plain.schema.outputs)
@@ -60,6 +70,8 @@ def test_no_load_cases_keeps_the_schema():
     ({"name": "x", "kind": "drop"}, "kind"),
     ({"name": "s", "kind": "stack", "count": 0}, "count"),
     ({"name": "t", "kind": "top_load", "travel": -1e-3}, "travel"),
+    ({"name": "t", "kind": "top_load", "constrain": "max_shear", "min": 1.0}, "constrain"),
+    ({"name": "t", "kind": "top_load", "min": 1.0}, "constrain"),
 ])
 def test_bad_cases_are_input_errors(case, match):
     with pytest.raises(InputError, match=match):

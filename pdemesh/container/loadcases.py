@@ -21,8 +21,11 @@ Kinds (SI units; docs/theory.md, "Rigid platens"):
 - ``fill``: the contents' hydrostatic pressure (``density``, free surface ``level`` m above
   the base, default the rim), the study's analysis: ``max_shear``, ``max_displacement``.
 
+A case may constrain one of its outputs: ``constrain`` (its name) with ``min`` or ``max``
+(SI): the schema then has the constraint ``<case>.<output>`` >= (<=) ``<case>.<output>_limit``.
 Bad input is a one-line InputError (exit 2): an unknown kind, a count below 1, a pad
-outside the wall or on no node, a travel that is not positive.
+outside the wall or on no node, a travel that is not positive, a constraint on an output
+the kind does not have.
 """
 
 from __future__ import annotations
@@ -61,6 +64,9 @@ class LoadCase:
     at: float = 0.03
     level: float | None = None  # fill: free surface above the base (m), default the rim
     load_steps: int = 20  # top_load: initial travel increments
+    constrain: str | None = None  # one of the kind's outputs, constrained by min or max
+    minimum: float | None = None
+    maximum: float | None = None
 
 
 def parse_cases(sec: Section) -> tuple[LoadCase, ...]:
@@ -86,10 +92,36 @@ def parse_cases(sec: Section) -> tuple[LoadCase, ...]:
             height=s.finite("height", d.height, positive=True),
             at=s.finite("at", d.at, nonneg=True),
             level=_optional(s, "level"),
-            load_steps=s.integer("load_steps", d.load_steps, lo=1, hi=1000))
+            load_steps=s.integer("load_steps", d.load_steps, lo=1, hi=1000),
+            constrain=s.get("constrain", str, None), minimum=_optional(s, "min"),
+            maximum=_optional(s, "max"))
+        _check_constraint(s, case)
         s.done()
         cases.append(case)
     return tuple(cases)
+
+
+def _check_constraint(s: Section, case: LoadCase) -> None:
+    names = [o for o, _ in OUTPUTS[case.kind]]
+    bounds = (case.minimum is not None) + (case.maximum is not None)
+    if case.constrain is None and bounds:
+        raise s.err("constrain", "required with min or max (the output they bound)")
+    if case.constrain is not None and case.constrain not in names:
+        raise s.err("constrain", f"must be an output of kind {case.kind!r}: {', '.join(names)}")
+    if case.constrain is not None and bounds != 1:
+        raise s.err("constrain", "needs exactly one of min and max")
+
+
+def constraints(cases) -> list[tuple[str, str, str, str]]:
+    """(constrained output, sense, limit output, label) of the cases' constraints: the
+    output ``<case>.<output>`` against ``<case>.<output>_limit`` (an output too)."""
+    out = []
+    for c in cases:
+        if c.constrain is not None:
+            name = f"{c.name}.{c.constrain}"
+            sense = ">=" if c.minimum is not None else "<="
+            out.append((name, sense, f"{name}_limit", f"{c.name}: {c.constrain} {sense} limit"))
+    return out
 
 
 def check_cases(cases, z_base: float, z_rim: float, source: str) -> None:
@@ -111,8 +143,11 @@ def _optional(s: Section, key: str) -> float | None:
 
 def outputs(cases) -> list[tuple[str, str, str]]:
     """(name, label, SI unit) of every case output, ``<case>.<output>``."""
-    return [(f"{c.name}.{o}", f"{c.name}: {o.replace('_', ' ')}", unit)
+    rows = [(f"{c.name}.{o}", f"{c.name}: {o.replace('_', ' ')}", unit)
             for c in cases for o, unit in OUTPUTS[c.kind]]
+    units = {name: unit for name, _, unit in rows}
+    return rows + [(limit, f"{name} limit", units[name]) for name, _, limit, _ in
+                   constraints(cases)]
 
 
 def _elastic(model):
@@ -188,6 +223,9 @@ def evaluate(case: LoadCase, model, rim: np.ndarray, solve_study, info: dict) ->
         r = solve(m)
         f = float(r.platen_forces.mean())
         out.update(force=f, stiffness=f / (2 * case.travel), max_shear=r.max_max_shear)
+    if case.constrain is not None:
+        out[f"{case.constrain}_limit"] = case.minimum if case.minimum is not None \
+            else case.maximum
     return {f"{case.name}.{key}": float(v) for key, v in out.items()}
 
 

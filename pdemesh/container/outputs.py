@@ -80,7 +80,9 @@ def schema(spec: ContainerSpec) -> Schema:
         )
         constraints += (Constraint("buckling", "buckling_factor_ks", ">=", "buckling_min",
                                    "buckling factor >= minimum", shows="buckling_factor"),)
-    # [[model.load_cases]]: <case>.<output> (pdemesh.container.loadcases)
+    # [[model.load_cases]]: <case>.<output> and their constraints (pdemesh.container.loadcases)
+    constraints += tuple(Constraint(name, name, sense, limit, label) for name, sense, limit,
+                         label in loadcases.constraints(spec.load_cases))
     shown = {"Pa": ("MPa", 1e-6), "m": ("mm", 1e3), "N/m": ("N/mm", 1e-3)}
     outputs += tuple(Output(name, label, unit, *shown.get(unit, (None, 1.0))) for
                      name, label, unit in loadcases.outputs(spec.load_cases))
