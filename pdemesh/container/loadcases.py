@@ -182,11 +182,15 @@ def _platen_model(model, platens):
                    platens=tuple(platens))
 
 
-def evaluate(case: LoadCase, model, rim: np.ndarray, solve_study, info: dict) -> dict:
+def evaluate(case: LoadCase, model, rim: np.ndarray, solve_study, info: dict,
+             backend: dict | None = None) -> dict:
     """The outputs ``<case>.<output>`` of one case on the wall's shell model ``model`` (its
     supports, thickness and material; loads replaced), ``rim`` its rim nodes in order around
     the ring. ``solve_study(model)`` runs the study's own analysis; ``info`` holds the
-    design's ``mass`` (kg), ``volume`` (m^3) and ``rim_load`` (N/m, the default line load)."""
+    design's ``mass`` (kg), ``volume`` (m^3) and ``rim_load`` (N/m, the default line load).
+    ``backend``: the keywords of the shell backend (``backend``, ``ccx``) for the platen
+    cases (stack, top_load, side_squeeze); default native."""
+    be = dict(backend or {})
     from pdemesh.shell import Platen, buckle, crush, hydrostatic_pressure, line_load, solve
 
     k, out = case.kind, {}
@@ -206,21 +210,21 @@ def evaluate(case: LoadCase, model, rim: np.ndarray, solve_study, info: dict) ->
     elif k == "stack":
         weight = case.count * (info["mass"] + case.density * info["volume"]) * GRAVITY
         m = _platen_model(_elastic(model), [Platen(rim, (0, 0, -1), 1e-4, "held")])
-        r = solve(m)
+        r = solve(m, **be)
         s = weight / float(r.platen_forces[0])  # linear: scale the unit-travel state
         out.update(load=weight, max_shear=s * r.max_max_shear,
                    max_displacement=s * float(np.linalg.norm(r.displacement[:, :3], axis=1).max()),
-                   buckling_factor=buckle(m, n_modes=1).critical / weight)
+                   buckling_factor=buckle(m, n_modes=1, **be).critical / weight)
     elif k == "top_load":
         m = _platen_model(model, [Platen(rim, (0, 0, -1), 0.0, "held")])
-        c = crush(m, case.travel, load_steps=case.load_steps)
+        c = crush(m, case.travel, load_steps=case.load_steps, **be)
         out.update(crush_load=c.peak_force, travel_at_peak=c.travel_at_peak,
                    stiffness=c.stiffness)
     else:  # side_squeeze
         a, b = _pads(model, case)
         m = _platen_model(_elastic(model), [Platen(a, (-1, 0, 0), case.travel, "held"),
                                             Platen(b, (1, 0, 0), case.travel, "held")])
-        r = solve(m)
+        r = solve(m, **be)
         f = float(r.platen_forces.mean())
         out.update(force=f, stiffness=f / (2 * case.travel), max_shear=r.max_max_shear)
     if case.constrain is not None:

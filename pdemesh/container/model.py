@@ -392,10 +392,12 @@ class ContainerModel(Model):
         rim = np.flatnonzero(wall.row == wall.row.max())
         rim = rim[np.argsort(wall.uv[rim, 1])]
         design = {"mass": info["mass"], "volume": info["volume"], "rim_load": self.spec.rim_load}
+        shell = {"backend": backend} if backend == "native" else {
+            "backend": backend, "ccx": calculix_path(self.spec.ccx, self.cfg.source)}
         out: dict = {}
         for case in self.spec.load_cases:
             out.update(loadcases.evaluate(case, model, rim, lambda m: self._solve(
-                m, backend, {}, analysis), design))
+                m, backend, {}, analysis), design, shell))
         return out
 
     def _solve(self, model, backend: str, info: dict, analysis: str | None = None):
