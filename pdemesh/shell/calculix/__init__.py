@@ -1,8 +1,9 @@
 """CalculiX (``ccx``) reference backend of the shell solver.
 
-Three modules, one job each: ``deck`` writes the model as a ccx input deck of S6 shells,
+Modules, one job each: ``deck`` writes the model as a ccx input deck of S6 shells,
 ``run`` finds and runs ccx and builds the :class:`~pdemesh.shell.model.ShellResult`
-(``backend="calculix"``), ``parse`` reads ccx's ``.dat`` / ``.sta`` output. The modelling
+(``backend="calculix"``), ``parse`` reads ccx's ``.dat`` / ``.sta`` output, ``buckle`` the
+``*BUCKLE`` runs and ``crush`` the NLGEOM crush path of ``pdemesh.shell.crush``. The modelling
 policy (mid-side nodes, supports without drilling rotations, consistent line loads, stress
 measures) is docs/theory.md, "CalculiX reference model".
 """

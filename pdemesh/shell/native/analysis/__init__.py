@@ -2,6 +2,7 @@
 
 discretisation  Discretisation: elements, free dofs, assembler and layered section of a
                 model, built in one place for every analysis
+platens         rigid platens as the reduction u = T q + lam g (travel or force control)
 linearproblem   LinearShellProblem: the small-displacement elasto-plastic shell as a path
                 problem (residual, tangent, update, commit)
 static          solve_native (small displacements): one direct solve, or load control of
