@@ -5,7 +5,8 @@
                      stress_fraction, backend, ks_rho, rim_zone, analysis, layers, load_steps,
                      ccx, membrane, buckling_min, buckling_modes, buckling_rho,
                      [model.material], [model.rim_bead], [model.base_band],
-                     [model.thickness_profile]
+                     [model.thickness_profile], [model.forming],
+                     [[model.load_cases]] (name, kind, ...: pdemesh.container.loadcases)
 
 Design variables: the geometric ones of :mod:`pdemesh.geometry`, plus ``thickness`` (the wall
 thickness in m), ``thickness_scale`` (a factor on ``[model] thickness``),
@@ -22,6 +23,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from pdemesh.container.forming import FormingSpec
+from pdemesh.container.loadcases import parse_cases
 from pdemesh.container.profile import ProfileSpec
 from pdemesh.errors import InputError, InputWarning
 from pdemesh.geometry import GeometryConfig, MeshSpec, parse_geometry, with_waves
@@ -91,6 +93,7 @@ class ContainerSpec:
     base_band: BandSpec | None = None
     thickness_profile: ProfileSpec | None = None  # replaces the uniform wall thickness
     forming: FormingSpec | None = None  # the wall as vacuum-formed from a sheet (replaces it)
+    load_cases: tuple = ()  # [[model.load_cases]] (pdemesh.container.loadcases.LoadCase)
 
 
 @dataclass(frozen=True)
@@ -270,6 +273,7 @@ def _parse_model(raw, source: str) -> ContainerSpec:
         base_band=_parse_band(sec, "base_band"),
         thickness_profile=_parse_profile(sec),
         forming=_parse_forming(sec),
+        load_cases=parse_cases(sec),
     )
     sec.done()
     for key in ("thickness_profile", "forming"):

@@ -31,6 +31,7 @@ import numpy as np
 from pdemesh.container import bands, forming, resources
 from pdemesh.container import profile as thickness_profile
 from pdemesh.container.config import ContainerConfig, ContainerSpec, calculix_path
+from pdemesh.container.loadcases import check_cases
 from pdemesh.container.measures import Measures, measure
 from pdemesh.container.outputs import schema
 from pdemesh.container.probes import ProbeBases, analyse_group, model_tag, run_to_end
@@ -116,6 +117,8 @@ class ContainerModel(Model):
             self.resources = resources.guard(replace(
                 self.mesh_spec, n_triangles=self.base_mesh.n_triangles, rows=None,
                 columns=None), cfg.source)
+        z = np.concatenate([d.curves["p0"].samples[:, 2], d.curves["p1"].samples[:, 2]])
+        check_cases(self.spec.load_cases, float(z.min()), float(z.max()), cfg.source)
         self.band_rows = dict(zip(edges, self.base_mesh.knot_rows, strict=True))
         self.bands = bands.masks(self.base_mesh, self.band_rows)  # name -> element mask
         # what FD probes reuse from their base point: modes and factorised stiffness; the tag
@@ -307,6 +310,7 @@ class ContainerModel(Model):
             if self.spec.forming is not None:  # deflection against the thinnest formed wall
                 thick = info["formed_min_thickness"] = float(np.min(model.element_thickness()))
             info.update(self._stress_outputs(wall, result, thick))
+            info.update(self._load_cases(model, wall, backend, analysis, info))
         info["seconds"] = time.perf_counter() - t0 - paused[0]
         return ContainerAnalysis(info, d, wall, model, result, self.zones(wall), buckling)
 
@@ -417,6 +421,25 @@ class ContainerModel(Model):
         out = {name: mask.astype(np.uint8) for name, mask in self.bands.items()}
         if self.spec.rim_zone > 0:
             out["rim_zone_excluded"] = (u_el > 1.0 - self.spec.rim_zone).astype(np.uint8)
+        return out
+
+    def _load_cases(self, model, wall: SurfaceMesh, backend: str, analysis: str,
+                    info: dict) -> dict:
+        """The outputs of ``[[model.load_cases]]`` on this design's shell model (its mesh,
+        supports, thickness and material; :mod:`pdemesh.container.loadcases`); none without."""
+        if not self.spec.load_cases:
+            return {}
+        from pdemesh.container import loadcases
+
+        rim = np.flatnonzero(wall.row == wall.row.max())
+        rim = rim[np.argsort(wall.uv[rim, 1])]
+        design = {"mass": info["mass"], "volume": info["volume"], "rim_load": self.spec.rim_load}
+        shell = {"backend": backend} if backend == "native" else {
+            "backend": backend, "ccx": calculix_path(self.spec.ccx, self.cfg.source)}
+        out: dict = {}
+        for case in self.spec.load_cases:
+            out.update(loadcases.evaluate(case, model, rim, lambda m: self._solve(
+                m, backend, {}, analysis), design, shell))
         return out
 
     def _solve(self, model, backend: str, info: dict, analysis: str | None = None):

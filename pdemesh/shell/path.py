@@ -6,9 +6,11 @@ method. ``path`` is a pandas DataFrame with columns ``load_factor`` (-), ``max_d
 (the largest nodal translation magnitude, m), ``iterations`` (Newton iterations of the
 increment, 0 if unknown) and one column ``u[node,dof]`` per tracked (node, dof) pair
 (translations in m, rotation pseudo-vector components in rad; dofs as in
-``pdemesh.shell.model``). ``limit_load_factor`` is the first maximum of the load factor along
-the path (a row followed by a smaller load factor), None if the load factor never decreases
-(always so under load control).
+``pdemesh.shell.model``); a model with platens adds ``travel`` (m, the first platen's) and
+``force`` (N, its force along its direction), ``force_1``, ... for the others
+(``native.analysis.linearproblem.platen_columns``). ``limit_load_factor`` is the first
+maximum of the load factor along the path (a row followed by a smaller load factor), None if
+the load factor never decreases (always so under load control).
 """
 
 from __future__ import annotations
@@ -55,6 +57,7 @@ def row(load_factor: float, displacement: np.ndarray, track, iterations: int = 0
 def frame(rows: list[dict], track) -> pd.DataFrame:
     """The path DataFrame (columns in the documented order, also when there are no rows)."""
     cols = ["load_factor", "max_displacement", "iterations"] + [column(n, d) for n, d in track]
+    cols += [k for k in (rows[0] if rows else {}) if k not in cols]  # e.g. travel, force
     return pd.DataFrame(rows, columns=cols)
 
 

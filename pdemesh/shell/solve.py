@@ -69,6 +69,10 @@ def solve(
     if backend == "calculix" and path == "arc-length":
         raise ValueError("path='arc-length' needs backend='native': CalculiX has no arc-length "
                          "method (its *STATIC step is load-controlled)")
+    if model.platens and path == "arc-length":
+        raise ValueError("path='arc-length' with platens: not supported; the travel is the "
+                         "load parameter (path='load': displacement control, which passes "
+                         "a force peak)")
     section, newton, arc_length = gather(options, section, newton, arc_length)
     if backend == "native":
         common = dict(raise_on_failure=raise_on_failure, **options)
@@ -90,3 +94,16 @@ def solve(
         return solve_calculix(model, section, newton, geometry=geometry,
                               raise_on_failure=raise_on_failure, **options)
     raise ValueError(f"unknown shell backend {backend!r}; valid: {', '.join(BACKENDS)}")
+
+
+def _calculix_supports(model: ShellModel, reverse: bool = False) -> None:
+    """InputError for what the CalculiX *BUCKLE adapter does not write yet: pressure, and
+    platens under the reversed load (a platen presses, it does not pull)."""
+    from pdemesh.errors import InputError
+
+    if model.pressure is not None:
+        raise InputError("backend='calculix' buckling: pressure is not supported by the "
+                         "CalculiX *BUCKLE adapter yet; use backend='native'")
+    if reverse and model.platens:
+        raise InputError("buckle: reverse=True with platens (a platen presses, it does not "
+                         "pull)")

@@ -12,6 +12,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
+import scipy.sparse as sp
 
 from pdemesh.shell.model import DOF_PER_NODE, ShellModel
 from pdemesh.shell.native.analysis.discretisation import Discretisation
@@ -53,7 +54,8 @@ class LinearShellProblem:
         self.d = d = Discretisation(model, section, allow_split=not keep_tangent)
         self.model, self.el, self.asm, self.sec = model, d.el, d.asm, d.sec
         self.free, self.ndof, self.f_full = d.free, d.ndof, d.f_full
-        self.f_ref = self.f_full[self.free]
+        self.f_ref = d.ref_load()
+        self.reduced = d.reduction is not None  # platens: the unknowns are q of u = T q + lam g
         self.keep_tangent = keep_tangent
 
     def initial_state(self) -> ShellState:
@@ -71,25 +73,48 @@ class LinearShellProblem:
         return c
 
     def residual(self, st: ShellState, lam: float) -> np.ndarray:
-        return self._eval(st)["fint"][self.free] - lam * self.f_ref
+        return self.d.restrict(self._eval(st)["fint"]) - lam * self.f_ref
 
     def tangent(self, st: ShellState):
-        return self.asm.full(self.el.stiffness(self._eval(st)["S"]))
+        Ke = self.el.stiffness(self._eval(st)["S"])
+        return self.asm.full(Ke) if not self.reduced else \
+            self.d.reduction.reduce(self.asm.upper(Ke)).tocsc()
 
     def tangent_upper(self, st: ShellState):
-        """Upper triangle (CSR) of the tangent on all dofs, fixed dofs as identity rows."""
-        return self.asm.upper(self.el.stiffness(self._eval(st)["S"]))
+        """Upper triangle (CSR) of the tangent on all dofs, fixed dofs as identity rows (with
+        platens: that of the reduced tangent T^T K T)."""
+        U = self.asm.upper(self.el.stiffness(self._eval(st)["S"]))
+        return U if not self.reduced else self.d.reduce_upper(U)
 
     def full(self, r: np.ndarray) -> np.ndarray:
         """(n, 6) nodal values from a free-dof vector (zero at the fixed dofs)."""
-        d = np.zeros(self.ndof)
-        d[self.free] = r
-        return d.reshape(-1, DOF_PER_NODE)
+        return self.d.extend(r).reshape(-1, DOF_PER_NODE)
+
+    def at_load(self, st: ShellState, lam: float, lin) -> ShellState:
+        """The predictor of displacement control to load factor lam: the travel moved there
+        and the unknowns by the tangent of ``st`` (``platen_predictor``)."""
+        U = self.asm.upper(self.el.stiffness(self._eval(st)["S"]))
+        du = platen_predictor(self.d, st, st.u, lam, U, lin)
+        return st if du is None else ShellState(st.u + du, st.eps_p, st.alpha)
+
+    def force_scale(self, st: ShellState, lam: float) -> float:
+        """Newton's force scale: |lam f| and, with platens, the support forces."""
+        f = float(np.linalg.norm(lam * self.f_ref))
+        if not self.reduced:
+            return f
+        return max(f, self.d.reduction.force_scale(self._eval(st)["fint"] - lam * self.f_full))
+
+    def path_columns(self, st: ShellState, lam: float) -> dict:
+        """The platens' columns of a path row (``platen_columns``)."""
+        forces = self.d.platen_forces(self._eval(st)["fint"], lam)
+        return platen_columns(self.model.platens, forces, lam)
 
     def max_deformational_rotation(self, st: ShellState) -> float:
         return 0.0  # small displacements: no corotated frame to outgrow
 
     def update(self, st: ShellState, du: np.ndarray) -> ShellState:
+        if self.reduced:
+            return ShellState(st.u + self.d.extend(du), st.eps_p, st.alpha)
         u = st.u.copy()
         u[self.free] += du
         return ShellState(u, st.eps_p, st.alpha)
@@ -115,7 +140,34 @@ class LinearShellProblem:
             sig = np.where((c["al"] > 0)[..., None], sig, sig + sh)
         return dict(displacement=st.u.reshape(-1, DOF_PER_NODE).copy(),
                     reactions=self.d.reactions(c["fint"], lam),
+                    platen_forces=self.d.platen_forces(c["fint"], lam),
                     **element_fields(self.sec, sig, c["al"]))
+
+
+def platen_predictor(d: Discretisation, st, u: np.ndarray, lam: float, U, lin):
+    """(ndof,) the displacement-control predictor from the state ``st`` (dofs u, tangent
+    with upper triangle U on all dofs) to load factor lam: the travel step dlam g and the
+    unknowns' response -K_qq^-1 T^T K g dlam by ``lin`` (the Newton's tangent solver, on the
+    tangent of ``st``); None when lam is that of u. Newton then starts where a linear
+    response to the travel step lands, not with the platen's nodes jumped alone (their
+    first row of elements would yield in the trial state)."""
+    R = d.reduction
+    step = lam - R.load_factor(u)
+    if step == 0:
+        return None
+    dg = step * R.g
+    Kg = U @ dg + sp.triu(U, k=1).T @ dg
+    return dg - R.extend(lin.solve(st, R.restrict(Kg)))
+
+
+def platen_columns(platens, forces, lam: float) -> dict:
+    """Path columns of the platens (empty without): ``travel`` (m, the first platen's, lam
+    times its travel), ``force`` (N, the first platen's), ``force_1``, ... the others'."""
+    if forces is None:
+        return {}
+    out = {"travel": lam * platens[0].travel, "force": float(forces[0])}
+    out.update({f"force_{i}": float(f) for i, f in enumerate(forces[1:], start=1)})
+    return out
 
 
 def commit_higher(el, sec, u, ep, al) -> None:

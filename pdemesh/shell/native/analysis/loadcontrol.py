@@ -34,7 +34,7 @@ import scipy.sparse.linalg as spla
 from pdemesh.errors import ShellConvergenceError
 from pdemesh.shell import path as lpath
 from pdemesh.shell.model import ShellModel, ShellResult
-from pdemesh.shell.native.algebra.linsolve import SPDSolver
+from pdemesh.shell.native.algebra.linsolve import NotPositiveDefinite, SPDSolver, SymmetricSolver
 from pdemesh.shell.native.analysis.iteration import (  # noqa: F401 (NewtonOutcome, the limit: re-exported)
     MAX_DEFORMATIONAL_ROTATION,
     FixedLoad,
@@ -77,11 +77,15 @@ class LoadPath:
 
 class TangentSolver:
     """du = K^-1 r for a problem's tangent: symmetric SPD (``SPDSolver``, pattern reused) or,
-    for problems whose exact tangent is not symmetric, SuperLU on the exact tangent."""
+    for problems whose exact tangent is not symmetric, SuperLU on the exact tangent. A
+    displacement-controlled problem (platens) whose tangent stops being positive definite
+    (a bifurcation of the perfect structure, passed by displacement control) is solved by
+    the symmetric indefinite ``SymmetricSolver``."""
 
     def __init__(self, problem):
         self.problem = problem
         self.spd = SPDSolver() if problem.symmetric else None
+        self.indefinite = None
 
     def __enter__(self):
         return self
@@ -89,9 +93,17 @@ class TangentSolver:
     def __exit__(self, *exc):
         if self.spd is not None:
             self.spd.close()
+        if self.indefinite is not None:
+            self.indefinite.close()
 
     def solve(self, state, r: np.ndarray) -> np.ndarray:
         p = self.problem
+        if self.spd is not None and getattr(p, "reduced", False):  # platens: T^T K T itself
+            try:
+                return self.spd.solve(p.tangent_upper(state), r)
+            except NotPositiveDefinite:
+                self.indefinite = self.indefinite or SymmetricSolver()
+                return self.indefinite.factorize(p.tangent(state)).solve(r)
         if self.spd is not None:
             return self.spd.solve(p.tangent_upper(state), p.full(r).ravel())[p.free]
         try:
@@ -107,8 +119,16 @@ def newton(problem, state, lam: float, options: Newton, lin, corrections=None) -
     """Newton-Raphson at the fixed load factor ``lam`` from ``state`` (``iteration.iterate``
     with the :class:`~iteration.FixedLoad` rule over ``lin``, a :class:`TangentSolver`;
     tol and max_iterations of ``options``, |r| relative to |lam f|); the norms |du| of the
-    corrections are appended to ``corrections`` if given."""
-    ref = max(float(np.linalg.norm(lam * problem.f_ref)), 1e-300)
+    corrections are appended to ``corrections`` if given. A problem driven by prescribed
+    displacements (platens: ``at_load``, ``force_scale``) is first moved to the travel of
+    ``lam``, and its residual is measured against its support forces at each iterate."""
+    if getattr(problem, "reduced", False):
+        state = problem.at_load(state, lam, lin)
+
+        def ref(s, lam_):
+            return max(problem.force_scale(s, lam_), 1e-300)
+    else:
+        ref = max(float(np.linalg.norm(lam * problem.f_ref)), 1e-300)
     return iterate(problem, state, FixedLoad(lam, lin, corrections), options, ref)
 
 
@@ -175,6 +195,8 @@ def load_control(problem, options: Newton | None = None, *, track=(), state=None
                 incs.append(Increment(lam_t, out.iterations, out.residuals, steps))
                 rows.append(lpath.row(lam_t, problem.displacement(state), track,
                                       out.iterations))
+                if getattr(problem, "reduced", False):  # platens: travel and force
+                    rows[-1].update(problem.path_columns(state, lam_t))
                 continue
             if not inc.reject():
                 ok_all = False
