@@ -284,7 +284,17 @@ class PDESurface:
         N = n_max if modes is None else int(modes)
         if not 0 <= N <= n_max:
             raise ValueError(f"modes must be in [0, {n_max}] for {M} samples, got {modes}")
-        data = boundary_data(*curves, s=s, t=t)  # (M, 6, 3)
+        return cls.from_boundary_data(boundary_data(*curves, s=s, t=t), a=a, modes=N,
+                                      remainder=remainder)
+
+    @classmethod
+    def from_boundary_data(cls, data, *, a: float, modes: int, remainder=False) -> PDESurface:
+        """Surface from the samples (M, 6, 3) of X, X_u, X_uu at u = 0 and u = 1
+        (:func:`boundary_data`), N = ``modes`` checked by the caller. Linear in ``data`` for
+        fixed ``a`` (pdemesh.container.gradients builds derivative surfaces with it)."""
+        data = np.asarray(data, dtype=float)
+        M, N = data.shape[0], int(modes)
+        n_max = (M - 1) // 2
         G = _fourier(data, N)  # (N + 1, 2, 6, 3)
         A = _ModeBasis(a * np.arange(N + 1)).boundary_matrix()  # (N + 1, 6, 6)
         rhs = G.transpose(0, 2, 1, 3).reshape(N + 1, 6, 6)  # rows: BC; cols: (cos/sin, xyz)
