@@ -37,6 +37,7 @@ def minimize(
     kkt_tol: float | None = None,
     max_evaluations: int | None = None,
     callback=None,
+    gradients: str = "exact",
     **options,
 ) -> Result:
     """Minimise ``problem`` with ``backend`` (one of ``BACKENDS``).
@@ -47,7 +48,9 @@ def minimize(
     max_evaluations are taken from it). fd: 'forward' | 'central'; rel_step: relative FD step
     (default sqrt(eps) forward, eps^(1/3) central). tol: asked tolerance; feas_tol defaults to
     tol, kkt_tol to sqrt(tol). callback(row: dict) is called per iteration; returning True
-    stops. Backend-specific ``options`` are documented in each backend module.
+    stops. gradients: "exact" takes the problem's exact derivatives where it has them
+    (``Problem.gradient``; FD for the rest), "fd" finite differences only. Backend-specific
+    ``options`` are documented in each backend module.
     """
     if backend not in _MODULES:
         raise ValueError(f"unknown backend {backend!r}; valid backends: {', '.join(BACKENDS)}")
@@ -64,6 +67,7 @@ def minimize(
     elif evaluator.problem is not problem:
         raise ValueError("evaluator wraps a different problem")
     session = Session(problem, evaluator, backend=backend, fd=fd, rel_step=rel_step, tol=tol,
-                      feas_tol=feas_tol, kkt_tol=kkt_tol, callback=callback)
+                      feas_tol=feas_tol, kkt_tol=kkt_tol, callback=callback,
+                      gradients=gradients)
     outcome: Outcome = module.solve(session, **options)
     return session.finish(outcome)

@@ -149,6 +149,22 @@ def _outcome(out, seconds, n_eq, n_ineq):
     return (Status.OK, f, eq, ineq, info, None, seconds)
 
 
+def call_gradient(gradient, n, n_eq, n_ineq, x):
+    """Run ``gradient(x)`` (``Problem.gradient``); the plain tuple of :func:`_outcome` and
+    the derivatives (g (n,), J_eq, J_ineq), or None for a failed point."""
+    t0 = time.perf_counter()
+    try:
+        out = gradient(np.array(x, dtype=float))
+    except EvaluationFailed as exc:
+        return _outcome(exc, time.perf_counter() - t0, n_eq, n_ineq), None
+    if not isinstance(out, tuple) or len(out) != 7:
+        raise ValueError("gradient(x) must return (f, eq, ineq, info, grad_f, J_eq, J_ineq)")
+    g = np.asarray(out[4], dtype=float).reshape(n)
+    Je = np.asarray(out[5], dtype=float).reshape(n_eq, n)
+    Ji = np.asarray(out[6], dtype=float).reshape(n_ineq, n)
+    return _outcome(out[:4], time.perf_counter() - t0, n_eq, n_ineq), (g, Je, Ji)
+
+
 def evaluate_once(evaluate, x, n_eq: int, n_ineq: int) -> EvaluationRecord:
     """One evaluation of ``evaluate`` at x as a record (a failure is a FAILED record)."""
     x = np.array(x, dtype=float)
@@ -197,6 +213,8 @@ class Evaluator:
         self.seconds = 0.0  # black-box seconds of new evaluations
         self._next_index = 0
         self._listeners: list[Callable] = []
+        self._derivatives: dict[bytes, tuple] = {}  # exact derivatives by design key
+        self.n_gradients = 0  # exact-gradient calls of the black box
         if cache is not None:
             self.seed_cache(cache)
 
@@ -265,6 +283,37 @@ class Evaluator:
             self._run(todo, None if base is None else np.asarray(base, dtype=float))
         return [self._cache[k] for k in keys]
 
+    def gradient(self, x):
+        """(record, grad f, J_eq, J_ineq) at x from ``problem.gradient`` (one call through
+        the executor, kept by design key; the derivatives are None for a failed point). A
+        design evaluated for the first time here is recorded as an evaluation like any other
+        (once); one already known keeps its record (the gradient call gives the same
+        values)."""
+        pb = self.problem
+        x = np.array(x, dtype=float)
+        k = key_of(x)
+        if k in self._derivatives:
+            self.n_cache_hits += 1
+            return (self._cache[k], *self._derivatives[k])
+        known = k in self._cache or k in self._seed
+        if not known and self.max_evaluations is not None and (
+                self.n_distinct + 1 > self.max_evaluations):
+            raise BudgetExhausted(
+                f"evaluation budget of {self.max_evaluations} distinct points exhausted")
+        mapper = map if self.executor is None else self.executor.map
+        fn = functools.partial(call_gradient, pb.gradient, pb.n, pb.n_eq, pb.n_ineq)
+        out, derivs = list(mapper(fn, [x]))[0]
+        self.n_gradients += 1
+        if known:
+            rec = self.evaluate(x)  # the cached or replayed record
+        else:
+            self._store_new(k, x, False, out)
+            rec = self._cache[k]
+        if derivs is None or not rec.ok:
+            return rec, None, None, None
+        self._derivatives[k] = derivs
+        return (rec, *derivs)
+
     def _run(self, todo, base):
         pb = self.problem
         items = list(todo.items())
@@ -285,25 +334,30 @@ class Evaluator:
             xs = [(p, base if (pr and base is not None) else p) for _, (p, pr) in items]
             outs = mapper(fn, xs)
         for (k, (p, pr)), out in zip(items, outs, strict=True):
-            status, f, eq, ineq, info, reason, seconds = out
-            rec = EvaluationRecord(
-                x=p.copy(),
-                f=float(f),
-                eq=np.full(pb.n_eq, np.nan) if eq is None else eq,
-                ineq=np.full(pb.n_ineq, np.nan) if ineq is None else ineq,
-                info=info,
-                status=status,
-                reason=reason,
-                is_probe=pr,
-                seconds=seconds,
-                index=self._next_index,
-            )
-            self._next_index += 1
-            self.n_evaluations += 1
-            self.seconds += seconds
-            self._store(k, rec)
-            if self.recorder is not None:
-                self.recorder(rec)
+            self._store_new(k, p, pr, out)
+
+    def _store_new(self, k, p, pr, out):
+        """Record one new black-box evaluation (the plain tuple ``out``) and log it."""
+        pb = self.problem
+        status, f, eq, ineq, info, reason, seconds = out
+        rec = EvaluationRecord(
+            x=p.copy(),
+            f=float(f),
+            eq=np.full(pb.n_eq, np.nan) if eq is None else eq,
+            ineq=np.full(pb.n_ineq, np.nan) if ineq is None else ineq,
+            info=info,
+            status=status,
+            reason=reason,
+            is_probe=pr,
+            seconds=seconds,
+            index=self._next_index,
+        )
+        self._next_index += 1
+        self.n_evaluations += 1
+        self.seconds += seconds
+        self._store(k, rec)
+        if self.recorder is not None:
+            self.recorder(rec)
 
     def _groups(self, items, base):
         """How a batch goes out when the problem evaluates probe groups and the executor

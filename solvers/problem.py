@@ -41,6 +41,10 @@ class Problem:
     ``evaluate``; an executor with ``probe_groups = k`` then receives a gradient's base point
     alone and its probes in k groups (a model can prepare its probes while another worker
     evaluates the base point they need). Picklable for process pools, like ``evaluate``.
+    ``gradient(x)`` (optional): the black box with exact derivatives, returning
+    ``(f, eq, ineq, info, grad_f (n,), J_eq (n_eq, n), J_ineq (n_ineq, n))`` with the same
+    values as ``evaluate(x)``; a row of NaN means "no exact derivative" (that row is then taken
+    by finite differences). Picklable for process pools, like ``evaluate``.
     A start point outside the bounds is projected onto them (with a warning).
     """
 
@@ -57,6 +61,7 @@ class Problem:
         typical=None,
         pass_base: bool = False,
         evaluate_group: Callable | None = None,
+        gradient: Callable | None = None,
     ):
         if not callable(evaluate):
             raise TypeError("evaluate must be callable")
@@ -96,6 +101,9 @@ class Problem:
         self.evaluate = evaluate
         self.pass_base = bool(pass_base)
         self.evaluate_group = evaluate_group
+        if gradient is not None and not callable(gradient):
+            raise TypeError("gradient must be callable")
+        self.gradient = gradient
         if typical is None:
             self.typical = np.ones(n)
         else:

@@ -18,6 +18,7 @@ from .result import Result
 
 __all__ = ["Session", "Outcome"]
 
+GRADIENTS = ("exact", "fd")
 MIDSEARCH_MARGIN = 0.3  # mid-search stops of the AL backends: stationarity <= this x kkt_tol
 
 
@@ -46,9 +47,14 @@ class Session:
         feas_tol: float | None = None,
         kkt_tol: float | None = None,
         callback=None,
+        gradients: str = "exact",
     ):
         self.problem, self.evaluator, self.backend = problem, evaluator, backend
         self.fd, self.rel_step = fd, rel_step
+        if gradients not in GRADIENTS:
+            raise ValueError(f"gradients must be one of {GRADIENTS}, got {gradients!r}")
+        # exact derivatives when the problem has them (FD probes for the rows it has not)
+        self.exact = gradients == "exact" and problem.gradient is not None
         self.tol = float(tol)
         self.feas_tol = self.tol if feas_tol is None else float(feas_tol)
         # first-order residual ~ sqrt(objective error): sqrt(tol) by default
@@ -89,8 +95,22 @@ class Session:
         return rec
 
     def derivatives(self, x):
-        """(record, grad f, J_eq, J_ineq) at clip(x); raises PointFailed."""
-        return fd_derivatives(self.evaluator, self.clip(x), scheme=self.fd, rel_step=self.rel_step)
+        """(record, grad f, J_eq, J_ineq) at clip(x): exact where the problem gives them
+        (``Problem.gradient``), finite differences for the rest (all of them, without exact
+        gradients or with ``gradients="fd"``); raises PointFailed."""
+        x = self.clip(x)
+        if not self.exact:
+            return fd_derivatives(self.evaluator, x, scheme=self.fd, rel_step=self.rel_step)
+        rec, g, Je, Ji = self.evaluator.gradient(x)
+        if g is None:
+            raise PointFailed(rec.x, f"base point failed: {rec.reason}")
+        D = np.vstack((g[None, :], Je, Ji))
+        missing = ~np.isfinite(D).all(axis=1)
+        if missing.any():  # FD probes for the outputs without an exact gradient
+            _, *fd = fd_derivatives(self.evaluator, x, scheme=self.fd, rel_step=self.rel_step)
+            D = np.where(missing[:, None], np.vstack((fd[0][None, :], fd[1], fd[2])), D)
+        ne = self.problem.n_eq
+        return rec, D[0], D[1:1 + ne], D[1 + ne:]
 
     # ---- iterations ----------------------------------------------------------------------
     def iterate(self, x, **extra) -> None:

@@ -325,3 +325,66 @@ def geometry_gradients(model, design, sens: GeometrySensitivity, u_edges: dict) 
         tb = model.cfg.band_thickness(name, design.values)
         d_mass += rho * ((dband[name] - dt) * area + (tb - t) * da)
     return {"mass": d_mass, "volume": d_volume, "wall_area": d_area, "base_area": d_base}
+
+
+# ----------------------------------------------------------------------------------------------
+# The model's gradient
+# ----------------------------------------------------------------------------------------------
+
+
+def _shell_module():
+    """pdemesh.container.sensitivities (the shell's node and thickness gradients), or None
+    while it is not there."""
+    try:
+        from pdemesh.container import sensitivities
+    except ImportError:
+        return None
+    return sensitivities
+
+
+def shell_differentiable(model) -> frozenset:
+    """The shell outputs with an adjoint for this model (none on a mesh re-smoothed per
+    design: its nodes do not move with X(u, v) alone)."""
+    mod = _shell_module()
+    if mod is None or model.mesh_spec.per_design != "fixed":
+        return frozenset()
+    return frozenset(mod.differentiable_outputs(model))
+
+
+def differentiable(model) -> frozenset:
+    """Every output of the container with an exact gradient: mass, volume, the areas, the
+    thicknesses, the constant limits and the shell outputs with an adjoint."""
+    own = {*GEOMETRY_OUTPUTS, "thickness", *(f"{b}_thickness" for b in model.bands)}
+    return frozenset(own | set(model.constant_outputs) | shell_differentiable(model))
+
+
+def chain(shell_gradient, dX: np.ndarray, dT: np.ndarray) -> np.ndarray:
+    """(n_vars,) d output/dx from the shell's d/d(node coordinates) (n_nodes, 3) and
+    d/d(element thickness) (n_el,), with dX/dx (n_nodes, 3, n_vars), dt/dx (n_el, n_vars)."""
+    return (np.einsum("nk,nkj->j", np.asarray(shell_gradient.nodes, float), dX)
+            + np.asarray(shell_gradient.thickness, float) @ dT)
+
+
+def outputs_and_gradient(model, x, names=None) -> tuple[dict, dict]:
+    """(outputs of design x, {name: (n_vars,) gradient}) of the container; ``names``
+    (default: every differentiable output) are cut to those with an exact gradient.
+    The outputs are those of ``model.outputs(x)``, bit for bit (the same analysis)."""
+    x = np.asarray(x, dtype=float)
+    want = set(model.differentiable() if names is None else names) & model.differentiable()
+    shell = want & shell_differentiable(model)
+    analysis = model.analyse(x, base=x)  # base = x: an FD gradient's probes may follow
+    info, d = analysis.info, analysis.design
+    u_edges = bands.edges(model.spec, d)
+    sens = geometry_sensitivity(model.cfg.geometry, d.values, model.names)
+    grads = dict(model._constants(want))
+    geo = geometry_gradients(model, d, sens, u_edges)
+    dt, dband = thickness_derivatives(model, d.values, model.names)
+    geo.update({"thickness": dt, **{f"{b}_thickness": v for b, v in dband.items()}})
+    grads.update({k: v for k, v in geo.items() if k in want})
+    if shell:
+        wall = analysis.mesh
+        dX = node_motion(model, d, wall, u_edges, sens)
+        dT = element_thickness_derivative(model, d.values, wall.n_triangles, model.names)
+        for name, sg in _shell_module().shell_gradients(model, analysis, sorted(shell)).items():
+            grads[name] = chain(sg, dX, dT)
+    return info, grads

@@ -57,6 +57,19 @@ class ContainerAnalysis:
     def surface(self):
         return self.design.surface
 
+    # the names of the shell-sensitivity interface (pdemesh.container.sensitivities)
+    @property
+    def wall(self) -> SurfaceMesh:
+        return self.mesh
+
+    @property
+    def model(self):
+        return self.shell_model
+
+    @property
+    def result(self):
+        return self.shell_result
+
     def cell_data(self) -> dict:
         """Per-triangle arrays for VTU files and renders: alpha and the zone masks."""
         return {"alpha": np.asarray(self.mesh.alpha(), float), **(self.zones or {})}
@@ -116,6 +129,20 @@ class ContainerModel(Model):
             self._design_shell_model, self.spec.buckling_modes, self.spec.membrane,
             model_tag(cfg, self.mesh_spec, self.base_mesh.uv, self.base_mesh.triangles))
         self.reference = self.mass_ref = self._mass(m0, d, edges)
+
+    constant_outputs = frozenset(("volume_target", "stress_limit", "buckling_min"))
+
+    def differentiable(self) -> frozenset:
+        """Outputs with exact gradients (:mod:`pdemesh.container.gradients`)."""
+        from pdemesh.container import gradients
+
+        return gradients.differentiable(self)
+
+    def outputs_and_gradient(self, x, names=None) -> tuple[dict, dict]:
+        """Outputs of x and the exact gradients of ``names`` from one analysis."""
+        from pdemesh.container import gradients
+
+        return gradients.outputs_and_gradient(self, x, names)
 
     @classmethod
     def from_config(cls, cfg: ContainerConfig, **kwargs) -> ContainerModel:

@@ -102,6 +102,10 @@ class ModelRef:
         """The model's ``evaluate_group``: FD probes of one base point in one call."""
         return get_model(self.spec).evaluate_group(xs, base)
 
+    def evaluate_gradient(self, x):
+        """The model's ``evaluate_gradient``: values and exact gradients at x."""
+        return get_model(self.spec).evaluate_gradient(x)
+
 
 __all__ = ["MODEL_TYPES", "Constraint", "ModelRef", "ModelSpec", "ModelType", "Output", "Schema",
            "get_model", "model_type", "parse_model"]

@@ -97,6 +97,28 @@ class AnalyticModel(Model):
         self.variables = cfg.variables
         self.schema = _schema(cfg)
         self._fail_index = self.names.index(cfg.fail_variable) if cfg.fail_variable else None
+        self.constant_outputs = frozenset(("sum_target", "product_min") if cfg.type == "hs071"
+                                          else ("budget",))
+
+    def differentiable(self) -> frozenset:
+        """Every output but ``seconds`` has an exact gradient."""
+        own = ("f", "sum_of_squares", "product") if self.cfg.type == "hs071" else ("f", "sum")
+        return frozenset(own) | self.constant_outputs
+
+    def output_gradients(self, x, info: dict, names=None) -> dict:
+        """Exact gradients of the analytic outputs (per unit of each variable)."""
+        x = np.asarray(x, float)
+        if self.cfg.type == "hs071":
+            from solvers.testproblems import hs071_grad
+
+            g, Je, Ji = hs071_grad(x)
+            own = {"f": g, "sum_of_squares": Je[0], "product": -Ji[0]}
+        else:
+            target = np.asarray(self.cfg.target) if self.cfg.target is not None else 0.5 * (
+                self.lower + self.upper)
+            own = {"f": 2.0 * (x - target), "sum": np.ones_like(x)}
+        want = self.differentiable() if names is None else set(names)
+        return {**self._constants(names), **{k: v for k, v in own.items() if k in want}}
 
     def outputs(self, x, base=None) -> dict:
         """The analytic outputs of x (``base``, an FD probe's base point, is not needed)."""

@@ -169,6 +169,26 @@ class Schema:
         ineq = np.array([c.value(info) for c in self.inequalities], dtype=float)
         return f, eq, ineq
 
+    def jacobian(self, info: dict, grads: dict, reference: float = 1.0):
+        """(grad f (n,), J_eq (n_eq, n), J_ineq (n_ineq, n)) of :meth:`evaluate` from the
+        gradients of the outputs (``grads``: name -> (n,)); a row whose output (or limit) has
+        no gradient is NaN (the optimisers take it by finite differences)."""
+        n = len(next(iter(grads.values()))) if grads else 0
+        nan = np.full(n, np.nan)
+        g = np.asarray(grads.get(self.objective, nan), float) / reference
+
+        def row(c: Constraint) -> np.ndarray:
+            dv, dl = grads.get(c.output, nan), grads.get(c.limit, nan)
+            if c.normalise == "absolute":
+                return dl - dv if c.sense == ">=" else dv - dl
+            v, lim = float(info[c.output]), float(info[c.limit])
+            d = dv / lim - v * dl / lim**2
+            return -d if c.sense == ">=" else d
+
+        Je = np.array([row(c) for c in self.equalities], dtype=float).reshape(-1, n)
+        Ji = np.array([row(c) for c in self.inequalities], dtype=float).reshape(-1, n)
+        return g, Je, Ji
+
     def to_dict(self) -> dict:
         """Plain data (for the study log's meta table)."""
         return {"outputs": [asdict(o) for o in self.outputs], "objective": self.objective,

@@ -22,11 +22,23 @@ from pdemesh.study.summary import summarise
 START_RUN = "start"
 
 
-def run_options(spec) -> dict:
-    """What defines an optimisation run besides its backend (must match to resume)."""
+def run_options(spec, model=None) -> dict:
+    """What defines an optimisation run besides its backend (must match to resume).
+    ``gradients`` is listed when the run takes exact gradients (a ``model`` with an exact
+    output in its objective or constraints, and ``[optimize] gradients = "exact"``): a run
+    on FD alone has the options it had before exact gradients existed."""
     o = spec.optimize
-    return {"tol": o.tol, "max_evaluations": o.max_evaluations, "fd": o.fd,
-            "rel_step": o.rel_step, "options": dict(o.options)}
+    out = {"tol": o.tol, "max_evaluations": o.max_evaluations, "fd": o.fd,
+           "rel_step": o.rel_step, "options": dict(o.options)}
+    if exact_gradients(spec, model):
+        out["gradients"] = "exact"
+    return out
+
+
+def exact_gradients(spec, model) -> bool:
+    """Whether an optimisation of ``spec`` with ``model`` takes exact gradients."""
+    return (model is not None and spec.optimize.gradients == "exact"
+            and bool(model.exact_outputs()))
 
 
 def _seed_records(log: StudyLog, run: str, dm) -> list[solvers.EvaluationRecord]:
@@ -72,7 +84,8 @@ def run_optimize(spec, log: StudyLog, backend: str, executor=None, progress=None
                  model=None) -> dict:
     """One logged (and resumable) optimisation with ``backend``; returns its summary.
     ``model``: the study's built model (default: built, or taken from the process's cache)."""
-    options = run_options(spec)
+    model = model or get_model(spec.model)
+    options = run_options(spec, model)
     prev = log.run(backend)
     if prev is not None and prev["options"] != options:
         raise InputError(
@@ -81,9 +94,9 @@ def run_optimize(spec, log: StudyLog, backend: str, executor=None, progress=None
     if prev is not None and prev["status"] == RunStatus.DONE and prev["result"]:
         return {**prev["result"], "resumed": True, "n_evaluated_now": 0,
                 "note": "finished run found in the log: nothing was evaluated"}
-    model = model or get_model(spec.model)
     pooled = executor is not None and getattr(executor, "workers", 1) > 1
-    problem = model.problem(ModelRef(spec.model) if pooled else None)
+    problem = model.problem(ModelRef(spec.model) if pooled else None,
+                            gradients=spec.optimize.gradients)
     dm = model.variables.design_map()
     expand = dm.to_full
     seeds = _seed_records(log, backend, dm)
@@ -100,6 +113,7 @@ def run_optimize(spec, log: StudyLog, backend: str, executor=None, progress=None
             problem, backend=backend, executor=executor if pooled else None,
             recorder=_Recorder(log, backend, progress, expand, tol), cache=seeds, tol=tol,
             fd=spec.optimize.fd, rel_step=spec.optimize.rel_step,
+            gradients=spec.optimize.gradients,
             max_evaluations=spec.optimize.max_evaluations, **spec.optimize.options,
         )
     seconds = time.perf_counter() - t0

@@ -40,6 +40,7 @@ class OptimizeSpec:
     options: dict = field(default_factory=dict)
     workers: int = 1
     scheduler: str = ""
+    gradients: str = "exact"  # exact gradients where the model has them, FD for the rest
 
 
 @dataclass(frozen=True)
@@ -140,8 +141,10 @@ def _parse_optimize(raw, source, known) -> OptimizeSpec:
     scheduler = sec.get("scheduler", str, "")
     if scheduler:
         check_scheduler(scheduler, source, "optimize.scheduler")
+    gradients = sec.choice("gradients", ("exact", "fd"), d.gradients)
     sec.done()
-    return OptimizeSpec(backend, tol, max_ev, fd, rel_step, dict(options), workers, scheduler)
+    return OptimizeSpec(backend, tol, max_ev, fd, rel_step, dict(options), workers, scheduler,
+                        gradients)
 
 
 def _sweep_count(sec: Section, method: str, n_vars: int):
