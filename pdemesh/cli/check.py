@@ -6,6 +6,10 @@ of the whole study (evaluations x seconds: the [optimize] budget as an upper bou
 optimisation, the point count for a sweep), plus the convergence certificate that ends an
 optimisation (unless ``[study] certify = false``), and the memory of one evaluation
 (:mod:`pdemesh.container.resources`).
+
+``--gradients`` instead compares every exact output gradient with converged central
+differences, output by variable (:mod:`pdemesh.models.gradcheck`), at the start design or at
+``--design NAME=VALUE ...``, and times one evaluation and one gradient.
 """
 
 from __future__ import annotations
@@ -13,6 +17,7 @@ from __future__ import annotations
 import time
 
 from pdemesh.cli.jsonout import dumps
+from pdemesh.cli.options import add_key_values, key_values
 from pdemesh.errors import InputError
 
 
@@ -24,6 +29,11 @@ def register(sub) -> None:
     p.add_argument("study", help="study file (TOML)")
     p.add_argument("--json", action="store_true", help="print the result as one JSON object")
     p.add_argument("--ccx", help="CalculiX executable (default: [model] ccx, $CCX, ccx on PATH)")
+    p.add_argument("--gradients", action="store_true",
+                   help="compare the exact gradients with central differences (every output "
+                   "x variable) and time one evaluation and one gradient")
+    add_key_values(p, "--design", "with --gradients: design variable values (others at their "
+                   "start)")
     p.set_defaults(func=run)
 
 
@@ -34,6 +44,11 @@ def run(args) -> int:
     from pdemesh.study.sweeps import design_points
 
     spec = load(args.study, ccx=args.ccx)
+    if args.design and not args.gradients:
+        raise InputError("--design is for --gradients (check evaluates the start design)",
+                         source="--design")
+    if args.gradients:
+        return _gradients(spec, args)
     t0 = time.perf_counter()
     model = get_model(spec.model)
     t_build = time.perf_counter() - t0
@@ -106,3 +121,38 @@ def _resources(spec, model, seconds: float) -> dict:
                    memory_certificate_bytes=cert["bytes"],
                    estimated_seconds_total=seconds + cert["seconds"])
     return out
+
+
+def _gradients(spec, args) -> int:
+    """``check --gradients``: the table of :func:`pdemesh.models.gradcheck.check_gradients`."""
+    from pdemesh.errors import DesignError
+    from pdemesh.models import get_model
+    from pdemesh.models.gradcheck import check_gradients
+
+    x = spec.model.variables.vector(key_values(args.design, "--design"), source="--design")
+    model = get_model(spec.model)
+    try:
+        out = check_gradients(model, x)
+    except DesignError as exc:
+        raise InputError(f"the design cannot be evaluated: {exc}", source=spec.source,
+                         key="variables") from None
+    if args.json:
+        print(dumps(out))
+        return 0
+    if not out["rows"]:
+        print(f"{spec.source}: no output of the objective or constraints has an exact "
+              "gradient; the optimisers take finite differences")
+    else:
+        print(f"{'output':<20} {'variable':<22} {'exact':>14} {'central FD':>14} "
+              f"{'rel. error':>10} {'FD step':>10}")
+        for r in out["rows"]:
+            print(f"{r['output']:<20} {r['variable']:<22} {r['exact']:>14.7g} {r['fd']:>14.7g} "
+                  f"{r['rel_error']:>10.2g} {r['step']:>10.3g}")
+        worst = max(r["rel_error"] for r in out["rows"])
+        print(f"worst relative error {worst:.2g}")
+    if out["fd_outputs"]:
+        print(f"by finite differences in the optimisers: {', '.join(out['fd_outputs'])}")
+    ratio = out["gradient_s"] / max(out["evaluation_s"], 1e-12)
+    print(f"one evaluation {out['evaluation_s']:.3f} s; one evaluation with its exact gradient "
+          f"{out['gradient_s']:.3f} s ({ratio:.2f} evaluations)")
+    return 0
