@@ -37,7 +37,6 @@ def minimize(
     kkt_tol: float | None = None,
     max_evaluations: int | None = None,
     callback=None,
-    gradients: str = "exact",
     **options,
 ) -> Result:
     """Minimise ``problem`` with ``backend`` (one of ``BACKENDS``).
@@ -48,8 +47,8 @@ def minimize(
     max_evaluations are taken from it). fd: 'forward' | 'central'; rel_step: relative FD step
     (default sqrt(eps) forward, eps^(1/3) central). tol: asked tolerance; feas_tol defaults to
     tol, kkt_tol to sqrt(tol). callback(row: dict) is called per iteration; returning True
-    stops. gradients: "exact" takes the problem's exact derivatives where it has them
-    (``Problem.gradient``; FD for the rest), "fd" finite differences only. Backend-specific
+    stops. Derivatives are the problem's exact ones where it has them
+    (``Problem.with_gradient``; FD for the rest), else finite differences. Backend-specific
     ``options`` are documented in each backend module.
     """
     if backend not in _MODULES:
@@ -67,7 +66,6 @@ def minimize(
     elif evaluator.problem is not problem:
         raise ValueError("evaluator wraps a different problem")
     session = Session(problem, evaluator, backend=backend, fd=fd, rel_step=rel_step, tol=tol,
-                      feas_tol=feas_tol, kkt_tol=kkt_tol, callback=callback,
-                      gradients=gradients)
+                      feas_tol=feas_tol, kkt_tol=kkt_tol, callback=callback)
     outcome: Outcome = module.solve(session, **options)
     return session.finish(outcome)

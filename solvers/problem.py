@@ -41,12 +41,11 @@ class Problem:
     ``evaluate``; an executor with ``probe_groups = k`` then receives a gradient's base point
     alone and its probes in k groups (a model can prepare its probes while another worker
     evaluates the base point they need). Picklable for process pools, like ``evaluate``.
-    ``gradient(x)`` (optional): the black box with exact derivatives, returning
-    ``(f, eq, ineq, info, grad_f (n,), J_eq (n_eq, n), J_ineq (n_ineq, n))`` with the same
-    values as ``evaluate(x)``; a row of NaN means "no exact derivative" (that row is then taken
-    by finite differences). Picklable for process pools, like ``evaluate``.
-    A start point outside the bounds is projected onto them (with a warning).
+    Exact derivatives: :meth:`with_gradient`. A start point outside the bounds is projected
+    onto them (with a warning).
     """
+
+    gradient: Callable | None = None  # see with_gradient; None: finite differences
 
     def __init__(
         self,
@@ -61,7 +60,6 @@ class Problem:
         typical=None,
         pass_base: bool = False,
         evaluate_group: Callable | None = None,
-        gradient: Callable | None = None,
     ):
         if not callable(evaluate):
             raise TypeError("evaluate must be callable")
@@ -101,15 +99,24 @@ class Problem:
         self.evaluate = evaluate
         self.pass_base = bool(pass_base)
         self.evaluate_group = evaluate_group
-        if gradient is not None and not callable(gradient):
-            raise TypeError("gradient must be callable")
-        self.gradient = gradient
         if typical is None:
             self.typical = np.ones(n)
         else:
             self.typical = self._bound(typical, n, 1.0, "typical")
             if (self.typical <= 0).any() or not np.isfinite(self.typical).all():
                 raise ValueError("typical magnitudes must be finite and > 0")
+
+    def with_gradient(self, gradient: Callable | None) -> Problem:
+        """Give the problem exact derivatives (None: finite differences); returns it.
+
+        ``gradient(x)`` is the black box with its derivatives, returning ``(f, eq, ineq, info,
+        grad_f (n,), J_eq (n_eq, n), J_ineq (n_ineq, n))`` with the values ``evaluate(x)``
+        gives; a row of NaN means "no exact derivative": that row is taken by finite
+        differences (the backends' ``session.derivatives``). Picklable for process pools."""
+        if gradient is not None and not callable(gradient):
+            raise TypeError("gradient must be callable")
+        self.gradient = gradient
+        return self
 
     @staticmethod
     def _bound(value, n, default, what):

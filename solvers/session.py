@@ -18,7 +18,6 @@ from .result import Result
 
 __all__ = ["Session", "Outcome"]
 
-GRADIENTS = ("exact", "fd")
 MIDSEARCH_MARGIN = 0.3  # mid-search stops of the AL backends: stationarity <= this x kkt_tol
 
 
@@ -47,14 +46,11 @@ class Session:
         feas_tol: float | None = None,
         kkt_tol: float | None = None,
         callback=None,
-        gradients: str = "exact",
     ):
         self.problem, self.evaluator, self.backend = problem, evaluator, backend
         self.fd, self.rel_step = fd, rel_step
-        if gradients not in GRADIENTS:
-            raise ValueError(f"gradients must be one of {GRADIENTS}, got {gradients!r}")
         # exact derivatives when the problem has them (FD probes for the rows it has not)
-        self.exact = gradients == "exact" and problem.gradient is not None
+        self.exact = problem.gradient is not None
         self.tol = float(tol)
         self.feas_tol = self.tol if feas_tol is None else float(feas_tol)
         # first-order residual ~ sqrt(objective error): sqrt(tol) by default
@@ -96,8 +92,8 @@ class Session:
 
     def derivatives(self, x):
         """(record, grad f, J_eq, J_ineq) at clip(x): exact where the problem gives them
-        (``Problem.gradient``), finite differences for the rest (all of them, without exact
-        gradients or with ``gradients="fd"``); raises PointFailed."""
+        (``Problem.with_gradient``), finite differences for the rest (all of them for a
+        problem without); raises PointFailed."""
         x = self.clip(x)
         if not self.exact:
             return fd_derivatives(self.evaluator, x, scheme=self.fd, rel_step=self.rel_step)

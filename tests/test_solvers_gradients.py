@@ -28,8 +28,8 @@ class _WithGradient:
 
 
 def _problem(gradient=None):
-    return solvers.Problem(hs071, X0, [1.0] * 4, [5.0] * 4, n_eq=1, n_ineq=1,
-                           gradient=gradient)
+    return solvers.Problem(hs071, X0, [1.0] * 4, [5.0] * 4, n_eq=1, n_ineq=1
+                           ).with_gradient(gradient)
 
 
 @pytest.mark.parametrize("backend", solvers.BACKENDS)
@@ -63,12 +63,10 @@ def test_missing_rows_are_taken_by_fd_probes():
     assert rec.ok and not rec.is_probe
 
 
-def test_gradients_fd_ignores_the_exact_gradient():
-    grad = _WithGradient()
-    res = solvers.minimize(_problem(grad), backend="scipy-slsqp", gradients="fd")
-    assert grad.calls == 0 and res.success
-    with pytest.raises(ValueError, match="gradients"):
-        solvers.minimize(_problem(grad), backend="scipy-slsqp", gradients="adjoint")
+def test_gradient_must_be_callable():
+    with pytest.raises(TypeError, match="callable"):
+        _problem("exact")
+    assert _problem(None).gradient is None  # finite differences
 
 
 def test_a_known_point_keeps_its_record():

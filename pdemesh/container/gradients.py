@@ -335,11 +335,14 @@ def geometry_gradients(model, design, sens: GeometrySensitivity, u_edges: dict) 
 def _shell_module():
     """pdemesh.container.sensitivities (the shell's node and thickness gradients), or None
     while it is not there."""
-    try:
-        from pdemesh.container import sensitivities
-    except ImportError:
+    import importlib
+
+    try:  # by name: an optional module (the shell side's), absent until it is merged
+        return importlib.import_module("pdemesh.container.sensitivities")
+    except ModuleNotFoundError as exc:
+        if exc.name != "pdemesh.container.sensitivities":
+            raise  # the module is there but one of its own imports is missing: a bug
         return None
-    return sensitivities
 
 
 def shell_differentiable(model) -> frozenset:
@@ -372,8 +375,13 @@ def outputs_and_gradient(model, x, names=None) -> tuple[dict, dict]:
     x = np.asarray(x, dtype=float)
     want = set(model.differentiable() if names is None else names) & model.differentiable()
     shell = want & shell_differentiable(model)
-    analysis = model.analyse(x, base=x)  # base = x: an FD gradient's probes may follow
-    info, d = analysis.info, analysis.design
+    last = getattr(model, "last", None)  # the analysis of the latest design evaluated
+    if last is not None and last[0] == x.tobytes():
+        analysis = last[1]
+    else:  # base = x: FD probes of the outputs without an exact gradient may follow
+        analysis = model.analyse(x, base=x)
+        model.last = (x.tobytes(), analysis)
+    info, d = dict(analysis.info), analysis.design
     u_edges = bands.edges(model.spec, d)
     sens = geometry_sensitivity(model.cfg.geometry, d.values, model.names)
     grads = dict(model._constants(want))

@@ -131,6 +131,7 @@ class ContainerModel(Model):
         self.reference = self.mass_ref = self._mass(m0, d, edges)
 
     constant_outputs = frozenset(("volume_target", "stress_limit", "buckling_min"))
+    last: tuple | None = None  # (design bytes, ContainerAnalysis) of the latest evaluation
 
     def differentiable(self) -> frozenset:
         """Outputs with exact gradients (:mod:`pdemesh.container.gradients`)."""
@@ -468,8 +469,14 @@ class ContainerModel(Model):
         return certify(self, np.asarray(x, float), **options)
 
     def outputs(self, x, base=None) -> dict:
-        """Every output of design x (SI units); raises a DesignError for a bad design."""
-        return self.analyse(x, base=base).info
+        """Every output of design x (SI units); raises a DesignError for a bad design.
+        The analysis of the latest design that is not an FD probe is kept (``last``): its
+        exact gradient (:meth:`outputs_and_gradient`) reuses it."""
+        x = np.asarray(x, dtype=float)
+        a = self.analyse(x, base=base)
+        if base is None or np.array_equal(base, x):
+            self.last = (x.tobytes(), a)
+        return a.info
 
 
 __all__ = ["ContainerAnalysis", "ContainerModel", "DesignError", "ks_max", "stress_limit"]

@@ -219,4 +219,5 @@ class Model:
         return solvers.Problem(ev, dm.to_optimiser(self.x0), dm.to_optimiser(self.lower),
                                dm.to_optimiser(self.upper), n_eq=self.schema.n_eq,
                                n_ineq=self.schema.n_ineq, names=[self.names[i] for i in free],
-                               pass_base=self.uses_base, evaluate_group=group, gradient=grad)
+                               pass_base=self.uses_base, evaluate_group=group
+                               ).with_gradient(grad)

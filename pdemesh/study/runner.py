@@ -113,7 +113,6 @@ def run_optimize(spec, log: StudyLog, backend: str, executor=None, progress=None
             problem, backend=backend, executor=executor if pooled else None,
             recorder=_Recorder(log, backend, progress, expand, tol), cache=seeds, tol=tol,
             fd=spec.optimize.fd, rel_step=spec.optimize.rel_step,
-            gradients=spec.optimize.gradients,
             max_evaluations=spec.optimize.max_evaluations, **spec.optimize.options,
         )
     seconds = time.perf_counter() - t0

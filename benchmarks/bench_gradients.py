@@ -1,0 +1,150 @@
+"""Exact design gradients of the default container study against one evaluation, at 6, 12 and
+24 design variables on the study's 16k mesh (issue 26: the goal is a gradient of at most 1.5
+evaluations whatever the number of variables), and on request the default study with exact
+gradients against FD under the three core backends.
+
+1. Per variable count: one evaluation (median of ``PDEMESH_BENCH_REPEATS``, default 3); one
+   evaluation with its exact gradients (a fresh analysis, nothing kept from the evaluation
+   before), of which the geometry (derivative surfaces, node motion dX/dx, the band edges'
+   motion, mass and volume gradients) and the shell's adjoints chained through dX/dx and
+   dt/dx (the outputs ``pdemesh.container.sensitivities`` provides; none while it is absent:
+   then stress and buckling still need FD probes); a forward-FD gradient's cost for
+   comparison (the base point plus one probe per variable, a probe timed once). Peak memory
+   of the gradient call (tracemalloc). Variables: the study's 6; 12 adds the four rings'
+   ``scale_x`` and the d-rings' heights ``dz``; 24 adds ``scale_y`` and ``rot_x`` of the four
+   rings, the c-rings' ``dz`` and ``s0``, ``t0``.
+2. ``PDEMESH_BENCH_OPTIMISE=1``: the default study (16k) with ``gradients = "exact"`` against
+   ``"fd"`` under scipy-bfgs-al, nlopt-auglag and casadi-ipopt, serial: mass, its relative
+   difference, the active constraints, evaluations, seconds of the optimisation (the table of
+   docs/container-study.md, "Exact gradients").
+"""
+
+from __future__ import annotations
+
+import copy
+import os
+import statistics
+import time
+import tracemalloc
+from pathlib import Path
+
+from benchmarks.common import print_table
+from pdemesh.container import ContainerModel, gradients, parse
+from pdemesh.studyfile import read_study_file
+
+ROOT = Path(__file__).resolve().parents[1]
+STUDY = ROOT / "studies" / "container.toml"
+CORE = ("scipy-bfgs-al", "nlopt-auglag", "casadi-ipopt")
+REPEATS = int(os.environ.get("PDEMESH_BENCH_REPEATS", "3"))
+RINGS = ("d0", "c0", "d1", "c1")
+EXTRA_12 = [(f"{r}.scale_x", 0.9, 1.1, 1.0) for r in RINGS] + [
+    ("d0.dz", -0.005, 0.005, 0.0), ("d1.dz", -0.005, 0.005, 0.0)]
+EXTRA_24 = EXTRA_12 + [(f"{r}.scale_y", 0.9, 1.1, 1.0) for r in RINGS] + [
+    (f"{r}.rot_x", -5.0, 5.0, 0.0) for r in RINGS] + [
+    ("c0.dz", -0.005, 0.005, 0.0), ("c1.dz", -0.005, 0.005, 0.0), ("s0", 3.0, 5.0, 4.0),
+    ("t0", 12.0, 20.0, 16.0)]
+
+
+def model_with(extra) -> ContainerModel:
+    """The default study with the variables ``extra`` (name, lower, upper, start) added."""
+    sf = read_study_file(STUDY)
+    raw = copy.deepcopy(sf.model_sections)
+    raw["variables"] = list(raw["variables"]) + [
+        {"name": n, "lower": lo, "upper": hi, "start": s} for n, lo, hi, s in extra]
+    return ContainerModel(parse(raw, sf.source))
+
+
+def _median(fn) -> float:
+    times = []
+    for _ in range(REPEATS):
+        t0 = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t0)
+    return statistics.median(times)
+
+
+def _geometry_seconds(model, x) -> float:
+    """The geometry side of one gradient: derivative surfaces, dX/dx, dt/dx, mass, volume."""
+    from pdemesh.container import bands
+
+    a = model.analyse(x, fe=False)
+    d = a.design
+    e = bands.edges(model.spec, d)
+    wall = model.wall_mesh(d, None, e)
+    t0 = time.perf_counter()
+    sens = gradients.geometry_sensitivity(model.cfg.geometry, d.values, model.names)
+    gradients.geometry_gradients(model, d, sens, e)
+    gradients.node_motion(model, d, wall, e, sens)
+    gradients.element_thickness_derivative(model, d.values, wall.n_triangles, model.names)
+    return time.perf_counter() - t0
+
+
+def gradient_rows(counts=((6, []), (12, EXTRA_12), (24, EXTRA_24))) -> list[dict]:
+    rows = []
+    for n, extra in counts:
+        model = model_with(extra)
+        x = model.x0.copy()
+        assert len(x) == n, (len(x), n)
+        model.outputs(x)  # warm-up (imports, orderings)
+        t_eval = _median(lambda m=model, xx=x: m.analyse(xx))
+
+        def fresh(m=model, xx=x):
+            m.last = None  # no analysis kept: the gradient's own
+            return m.outputs_and_gradient(xx)
+
+        t_grad = _median(fresh)
+        tracemalloc.start()
+        fresh()
+        peak = tracemalloc.get_traced_memory()[1] / 2**20
+        tracemalloc.stop()
+        probe = x.copy()
+        probe[0] *= 1 + 1e-6
+        model.outputs(x, base=x)  # the probes' base point (modes, stiffness)
+        t0 = time.perf_counter()
+        model.analyse(probe, base=x)
+        t_probe = time.perf_counter() - t0
+        shell = sorted(gradients.shell_differentiable(model))
+        rows.append({"variables": n, "triangles": model.base_mesh.n_triangles,
+                     "evaluation s": t_eval, "evaluation + exact gradient s": t_grad,
+                     "gradient / evaluation": t_grad / t_eval,
+                     "geometry part s": _geometry_seconds(model, x),
+                     "FD gradient s (base + n probes)": t_eval + n * t_probe,
+                     "peak MiB": peak, "shell adjoints": ", ".join(shell) or "none (FD)"})
+    return rows
+
+
+def optimise_rows() -> list[dict]:
+    import pdemesh.study
+
+    rows = []
+    tmp = Path(os.environ.get("PDEMESH_BENCH_TMP", "/tmp/pdemesh-bench-gradients"))
+    for backend in CORE:
+        by = {}
+        for mode in ("fd", "exact"):
+            study = tmp / f"container-{mode}.toml"
+            study.parent.mkdir(parents=True, exist_ok=True)
+            study.write_text(f'extends = "{STUDY.as_posix()}"\n[optimize]\nbackend = '
+                             f'"{backend}"\ngradients = "{mode}"\nworkers = 1\n')
+            s = pdemesh.study.run(study, out=tmp / f"{backend}-{mode}", fresh=True,
+                                  report=False, progress=False, certify=False)
+            by[mode] = s
+            rows.append({"backend": backend, "gradients": mode, "mass g": 1e3 * s["outputs"]
+                         ["mass"], "evaluations": s["n_evaluations"], "seconds": s["seconds"],
+                         "active": ", ".join(c["name"] for c in s["constraints"]
+                                             if c["status"] == "active"),
+                         "success": s["success"]})
+        rows[-1]["mass rel. diff"] = abs(by["exact"]["outputs"]["mass"] / by["fd"]["outputs"]
+                                         ["mass"] - 1)
+        rows[-1]["speed-up"] = by["fd"]["seconds"] / by["exact"]["seconds"]
+    return rows
+
+
+def main() -> None:
+    print_table("Exact gradient against one evaluation, default study (16k mesh)",
+                gradient_rows())
+    if os.environ.get("PDEMESH_BENCH_OPTIMISE") == "1":
+        print_table("Default study: exact gradients against FD", optimise_rows())
+
+
+if __name__ == "__main__":
+    main()
