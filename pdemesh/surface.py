@@ -430,6 +430,34 @@ class PDESurface:
         return float(np.max(np.abs(got - data) / scale))
 
 
+@_single_threaded
+def evaluate_stack(surfaces, u, v) -> np.ndarray:
+    """(k, P, 3): X of k surfaces with the same ``a`` and no remainder at the points (u, v)
+    (P,), the mode basis computed once for the union of their modes (the derivative surfaces
+    of one design: pdemesh.container.gradients)."""
+    surfaces = list(surfaces)
+    a = surfaces[0].a
+    if any(sf.a != a or sf._remainder is not None for sf in surfaces):
+        raise ValueError("evaluate_stack: surfaces need the same a and no remainder")
+    modes = np.unique(np.concatenate([np.arange(sf.n_modes + 1)[sf._active]
+                                      for sf in surfaces]))
+    coef = np.zeros((len(modes), 2, 6, 3 * len(surfaces)))
+    for k, sf in enumerate(surfaces):
+        rows = np.searchsorted(modes, np.arange(sf.n_modes + 1)[sf._active])
+        coef[rows, :, :, 3 * k:3 * k + 3] = sf._coef
+    basis = _ModeBasis(a * modes)
+    u, v = np.asarray(u, float).ravel(), np.asarray(v, float).ravel()
+    out = np.empty((len(u), 3 * len(surfaces)))
+    c6 = coef.transpose(0, 2, 1, 3).reshape(len(modes), 6, -1)  # (Na, 6, 2 * 3k)
+    for lo in range(0, len(u), _CHUNK):
+        sl = slice(lo, lo + _CHUNK)
+        F = np.matmul(basis(u[sl])[:, 0], c6).reshape(len(modes), -1, 2, 3 * len(surfaces))
+        nv = modes[:, None] * v[None, sl]
+        out[sl] = (F[:, :, 0] * np.cos(nv)[..., None] + F[:, :, 1] * np.sin(nv)[..., None]
+                   ).sum(axis=0)
+    return out.reshape(len(u), len(surfaces), 3).transpose(1, 0, 2)
+
+
 class _Remainder:
     """Bloor-Wilson remainder: at each sampled v, the mode-(N+1) basis meets the residual data.
 

@@ -222,3 +222,28 @@ def test_shell_output_chained_matches_design_differences(monkeypatch):
         fd = (model.outputs(xp)["stress_ks"] - model.outputs(xm)["stress_ks"]) / (2 * h)
         # two nested central differences: ~1e-6 relative (steps 1e-8 m, 1e-6 relative)
         assert fd == pytest.approx(grads["stress_ks"][j], rel=1e-5), name
+
+
+def test_stacked_evaluation_is_each_surface_evaluated(model):
+    from pdemesh.surface import evaluate_stack
+
+    d = model.design(model.x0)
+    sens = gradients.geometry_sensitivity(model.cfg.geometry, d.values, model.names)
+    surfs = [s for s in sens.surfaces if s is not None and s.__class__.__name__ == "PDESurface"]
+    uv = model.base_mesh.uv
+    stack = evaluate_stack(surfs, uv[:, 0], uv[:, 1])
+    for k, s in enumerate(surfs):
+        ref = s.evaluate(uv[:, 0], uv[:, 1])
+        # the same sums in another order: round-off of the largest coordinate
+        np.testing.assert_allclose(stack[k], ref, rtol=0, atol=1e-13 * np.abs(ref).max())
+
+
+def test_resmoothed_meshes_have_no_shell_gradients(monkeypatch):
+    monkeypatch.setattr(gradients, "_shell_module", lambda: _FakeShell)
+    fixed = _model(n_triangles=600, with_bands=False, extra=[])
+    assert "stress_ks" in fixed.differentiable()
+    raw = copy.deepcopy(RAW)
+    raw["mesh"].update(n_triangles=600, per_design="smooth")
+    smooth = ContainerModel(parse(raw, "tests/data/cup.toml"))
+    # nodes that slide in (u, v) per design: only the mesh-free outputs stay exact
+    assert "stress_ks" not in smooth.differentiable() and "mass" in smooth.differentiable()

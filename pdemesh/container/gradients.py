@@ -24,7 +24,7 @@ import numpy as np
 
 from pdemesh.container import bands, measures
 from pdemesh.geometry import CURVE_NAMES, build_curves, surface_options
-from pdemesh.surface import PDESurface, boundary_data
+from pdemesh.surface import PDESurface, boundary_data, evaluate_stack
 
 A_STEP = 1e-3  # relative step of a's 4th-order central difference: h^4 ~ 1e-12, eps/h ~ 1e-13
 TRANSLATIONS = {"dx": 0, "dy": 1, "dz": 2}
@@ -219,7 +219,12 @@ def node_motion(model, design, wall, u_edges: dict, sens: GeometrySensitivity) -
     """(n_nodes, 3, n_vars) dX/dx of the wall mesh's nodes (ShellModel.nodes order)."""
     uv = wall.uv
     out = np.zeros((uv.shape[0], 3, len(sens.names)))
-    for j in sens.moving():
+    linear = [j for j in sens.moving() if isinstance(sens.surfaces[j], PDESurface)
+              and sens.surfaces[j]._remainder is None]
+    if linear:  # one mode basis for all of them
+        stack = evaluate_stack([sens.surfaces[j] for j in linear], uv[:, 0], uv[:, 1])
+        out[:, :, linear] = stack.transpose(1, 2, 0)
+    for j in set(sens.moving()) - set(linear):
         out[:, :, j] = sens.surfaces[j].evaluate(uv[:, 0], uv[:, 1])
     if model.base_mesh.knot_rows and u_edges:
         from pdemesh.surfacemesh import knot_u
