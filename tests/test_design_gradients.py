@@ -182,8 +182,8 @@ class _FakeShell:
 
     @classmethod
     def shell_gradients(cls, model, analysis, names):
-        wall, info = analysis.wall, analysis.info
-        t = np.asarray(analysis.model.thickness, float) * np.ones(wall.n_triangles)
+        wall, info = analysis.mesh, analysis.info
+        t = np.asarray(analysis.shell_model.thickness, float) * np.ones(wall.n_triangles)
 
         def stress(points, thick):
             sm = model.shell_model(replace(wall, points=points), thick)

@@ -57,19 +57,6 @@ class ContainerAnalysis:
     def surface(self):
         return self.design.surface
 
-    # the names of the shell-sensitivity interface (pdemesh.container.sensitivities)
-    @property
-    def wall(self) -> SurfaceMesh:
-        return self.mesh
-
-    @property
-    def model(self):
-        return self.shell_model
-
-    @property
-    def result(self):
-        return self.shell_result
-
     def cell_data(self) -> dict:
         """Per-triangle arrays for VTU files and renders: alpha and the zone masks."""
         return {"alpha": np.asarray(self.mesh.alpha(), float), **(self.zones or {})}
