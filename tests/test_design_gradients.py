@@ -247,3 +247,20 @@ def test_resmoothed_meshes_have_no_shell_gradients(monkeypatch):
     smooth = ContainerModel(parse(raw, "tests/data/cup.toml"))
     # nodes that slide in (u, v) per design: only the mesh-free outputs stay exact
     assert "stress_ks" not in smooth.differentiable() and "mass" in smooth.differentiable()
+
+
+def test_thickness_scale_variable():
+    model = _model(n_triangles=1500, extra=[("thickness_scale", 0.5, 2.0, 1.2)])
+    x = model.x0
+    j = model.names.index("thickness_scale")
+    _, grads, d, _, wall, _ = _exact(model, x)
+    h = 1e-6
+    xp, xm = x.copy(), x.copy()
+    xp[j] += h
+    xm[j] -= h
+    fd = (_geometry(model, xp)[3]["mass"] - _geometry(model, xm)[3]["mass"]) / (2 * h)
+    assert grads["mass"][j] == pytest.approx(fd, rel=1e-8)  # linear in the scale: round-off
+    dT = gradients.element_thickness_derivative(model, d.values, wall.n_triangles, model.names)
+    wall_el = ~(model.bands["rim_bead"] | model.bands["base_band"])
+    # the wall's elements scale with it (2e-4 m at 1), the bands keep their own thickness
+    assert np.all(dT[wall_el, j] == 2e-4) and not np.any(dT[~wall_el, j])
