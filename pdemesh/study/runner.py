@@ -94,7 +94,11 @@ def run_optimize(spec, log: StudyLog, backend: str, executor=None, progress=None
     if prev is not None and prev["status"] == RunStatus.DONE and prev["result"]:
         return {**prev["result"], "resumed": True, "n_evaluated_now": 0,
                 "note": "finished run found in the log: nothing was evaluated"}
-    pooled = executor is not None and getattr(executor, "workers", 1) > 1
+    # with every gradient exact there are no probes to share out: the run stays in this
+    # process, where each evaluation's analysis is kept for its gradient (ContainerModel.last)
+    all_exact = exact_gradients(spec, model) and model.needed_outputs() <= (
+        set(model.differentiable()) | set(model.constant_outputs))
+    pooled = executor is not None and getattr(executor, "workers", 1) > 1 and not all_exact
     problem = model.problem(ModelRef(spec.model) if pooled else None,
                             gradients=spec.optimize.gradients)
     dm = model.variables.design_map()
