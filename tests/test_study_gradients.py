@@ -49,3 +49,31 @@ def test_exact_by_default_fd_on_request(tmp_path):
     assert runs["exact"]["probes"] == 0 < runs["fd"]["probes"]
     assert runs["exact"]["options"]["gradients"] == "exact"
     assert "gradients" not in runs["fd"]["options"]  # an FD run's options as before
+
+
+def test_schema_jacobian_of_every_constraint_kind():
+    import numpy as np
+
+    from pdemesh.models.schema import Constraint, Output, Schema
+
+    outs = tuple(Output(n, n) for n in ("m", "a", "b", "c", "lim"))
+    schema = Schema(outs, "m", (Constraint("eq", "a", "==", "lim"),
+                                Constraint("ge", "b", ">=", "lim"),
+                                Constraint("abs", "c", "<=", "lim", normalise="absolute")))
+    info = {"m": 2.0, "a": 3.0, "b": 5.0, "c": 1.0, "lim": 4.0}
+    grads = {"m": np.array([1.0, 2.0]), "a": np.array([1.0, 0.0]), "b": np.array([0.0, 1.0]),
+             "lim": np.array([0.5, 0.5])}
+    g, Je, Ji = schema.jacobian(info, grads, 2, reference=2.0)
+    np.testing.assert_allclose(g, [0.5, 1.0])
+    # d(a/lim - 1) = da/lim - a dlim/lim^2; d(1 - b/lim) = -(db/lim - b dlim/lim^2)
+    np.testing.assert_allclose(Je[0], np.array([1.0, 0.0]) / 4 - 3 * np.array([0.5, 0.5]) / 16)
+    np.testing.assert_allclose(Ji[0], -(np.array([0.0, 1.0]) / 4 - 5 * np.array([0.5, 0.5]) / 16))
+    assert np.isnan(Ji[1]).all()  # c has no gradient: that row by FD
+    # against differences of Schema.evaluate along each gradient direction
+    for j in range(2):
+        h = 1e-7
+        moved = {k: v + h * grads.get(k, np.zeros(2))[j] for k, v in info.items()}
+        f1, eq1, ineq1 = schema.evaluate(moved, 2.0)
+        f0, eq0, ineq0 = schema.evaluate(info, 2.0)
+        assert (eq1[0] - eq0[0]) / h == pytest.approx(Je[0, j], rel=1e-6)
+        assert (ineq1[0] - ineq0[0]) / h == pytest.approx(Ji[0, j], rel=1e-6)

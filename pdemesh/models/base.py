@@ -119,8 +119,8 @@ class Model:
             raise EvaluationFailed(str(exc), info=info) from None
         f, eq, ineq = self.schema.evaluate(info, self.reference)
         grads = {k: np.asarray(v, float) for k, v in grads.items()}
-        grads = grads or {"": np.full(len(self.names), np.nan)}
-        return (f, eq, ineq, info, *self.schema.jacobian(info, grads, self.reference))
+        return (f, eq, ineq, info, *self.schema.jacobian(info, grads, len(self.names),
+                                                         self.reference))
 
     @property
     def names(self) -> list[str]:

@@ -169,11 +169,10 @@ class Schema:
         ineq = np.array([c.value(info) for c in self.inequalities], dtype=float)
         return f, eq, ineq
 
-    def jacobian(self, info: dict, grads: dict, reference: float = 1.0):
+    def jacobian(self, info: dict, grads: dict, n: int, reference: float = 1.0):
         """(grad f (n,), J_eq (n_eq, n), J_ineq (n_ineq, n)) of :meth:`evaluate` from the
         gradients of the outputs (``grads``: name -> (n,)); a row whose output (or limit) has
         no gradient is NaN (the optimisers take it by finite differences)."""
-        n = len(next(iter(grads.values()))) if grads else 0
         nan = np.full(n, np.nan)
         g = np.asarray(grads.get(self.objective, nan), float) / reference
 
