@@ -8,9 +8,12 @@ gradients against FD under the three core backends.
    before), of which the geometry (derivative surfaces, node motion dX/dx, the band edges'
    motion, mass and volume gradients) and the shell's adjoints chained through dX/dx and
    dt/dx (the outputs ``pdemesh.container.sensitivities`` provides; none while it is absent:
-   then stress and buckling still need FD probes); a forward-FD gradient's cost for
-   comparison (the base point plus one probe per variable, a probe timed once). Peak memory
-   of the gradient call (tracemalloc). Variables: the study's 6; 12 adds the four rings'
+   then stress and buckling still need FD probes); a forward-FD gradient's probes for
+   comparison (one probe per variable, a probe timed once). Times in CPU seconds of the
+   process (single-threaded), so that a busy machine does not blur the ratios; "gradient /
+   evaluation" is the gradient's own part (the call minus its evaluation) over one
+   evaluation, the goal being <= 0.5 (1.5 evaluations in all). Peak memory of the gradient
+   call (tracemalloc). Variables: the study's 6; 12 adds the four rings'
    ``scale_x`` and the d-rings' heights ``dz``; 24 adds ``scale_y`` and ``rot_x`` of the four
    rings, the c-rings' ``dz`` and ``s0``, ``t0``.
 2. ``PDEMESH_BENCH_OPTIMISE=1``: the default study (16k) with ``gradients = "exact"`` against
@@ -54,13 +57,16 @@ def model_with(extra) -> ContainerModel:
     return ContainerModel(parse(raw, sf.source))
 
 
-def _median(fn) -> float:
-    times = []
+def _median(fn) -> tuple[float, float]:
+    """Median wall and CPU seconds of fn() (CPU: this process, single-threaded; it does not
+    count the time a busy machine gives to other processes)."""
+    wall, cpu = [], []
     for _ in range(REPEATS):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         fn()
-        times.append(time.perf_counter() - t0)
-    return statistics.median(times)
+        wall.append(time.perf_counter() - t0)
+        cpu.append(time.process_time() - c0)
+    return statistics.median(wall), statistics.median(cpu)
 
 
 def _geometry_seconds(model, x) -> float:
@@ -71,12 +77,12 @@ def _geometry_seconds(model, x) -> float:
     d = a.design
     e = bands.edges(model.spec, d)
     wall = model.wall_mesh(d, None, e)
-    t0 = time.perf_counter()
+    c0 = time.process_time()
     sens = gradients.geometry_sensitivity(model.cfg.geometry, d.values, model.names)
     gradients.geometry_gradients(model, d, sens, e)
     gradients.node_motion(model, d, wall, e, sens)
     gradients.element_thickness_derivative(model, d.values, wall.n_triangles, model.names)
-    return time.perf_counter() - t0
+    return time.process_time() - c0
 
 
 def gradient_rows(counts=((6, []), (12, EXTRA_12), (24, EXTRA_24))) -> list[dict]:
@@ -86,13 +92,13 @@ def gradient_rows(counts=((6, []), (12, EXTRA_12), (24, EXTRA_24))) -> list[dict
         x = model.x0.copy()
         assert len(x) == n, (len(x), n)
         model.outputs(x)  # warm-up (imports, orderings)
-        t_eval = _median(lambda m=model, xx=x: m.analyse(xx))
+        t_eval, c_eval = _median(lambda m=model, xx=x: m.analyse(xx))
 
         def fresh(m=model, xx=x):
             m.last = None  # no analysis kept: the gradient's own
             return m.outputs_and_gradient(xx)
 
-        t_grad = _median(fresh)
+        t_grad, c_grad = _median(fresh)
         tracemalloc.start()
         fresh()
         peak = tracemalloc.get_traced_memory()[1] / 2**20
@@ -100,15 +106,18 @@ def gradient_rows(counts=((6, []), (12, EXTRA_12), (24, EXTRA_24))) -> list[dict
         probe = x.copy()
         probe[0] *= 1 + 1e-6
         model.outputs(x, base=x)  # the probes' base point (modes, stiffness)
-        t0 = time.perf_counter()
+        c0 = time.process_time()
         model.analyse(probe, base=x)
-        t_probe = time.perf_counter() - t0
+        c_probe = time.process_time() - c0
         shell = sorted(gradients.shell_differentiable(model))
         rows.append({"variables": n, "triangles": model.base_mesh.n_triangles,
-                     "evaluation s": t_eval, "evaluation + exact gradient s": t_grad,
-                     "gradient / evaluation": t_grad / t_eval,
-                     "geometry part s": _geometry_seconds(model, x),
-                     "FD gradient s (base + n probes)": t_eval + n * t_probe,
+                     "evaluation s": t_eval, "evaluation CPU s": c_eval,
+                     "evaluation + exact gradient CPU s": c_grad,
+                     "gradient CPU / evaluation CPU": (c_grad - c_eval) / c_eval,
+                     "geometry part CPU s": _geometry_seconds(model, x),
+                     "FD probe CPU s": c_probe,
+                     "FD gradient CPU / evaluation CPU": n * c_probe / c_eval,
+                     "wall s (with gradient)": t_grad,
                      "peak MiB": peak, "shell adjoints": ", ".join(shell) or "none (FD)"})
     return rows
 
