@@ -264,3 +264,35 @@ def test_thickness_scale_variable():
     wall_el = ~(model.bands["rim_bead"] | model.bands["base_band"])
     # the wall's elements scale with it (2e-4 m at 1), the bands keep their own thickness
     assert np.all(dT[wall_el, j] == 2e-4) and not np.any(dT[~wall_el, j])
+
+
+def test_container_gradient_with_the_shell_adjoints():
+    # once pdemesh.container.sensitivities is merged: Model.gradient of the constrained shell
+    # outputs (stress and buckling KS bounds) through dX/dx and dt/dx against central
+    # differences of the whole model, shape, thickness and band variables, the band edges
+    # moving (skips while the module is absent)
+    pytest.importorskip("pdemesh.container.sensitivities")
+    raw = copy.deepcopy(RAW)
+    raw["mesh"].update(n_triangles=500)
+    raw["model"].update(thickness=2e-4, buckling_min=4.5, buckling_modes=4)
+    raw["model"]["rim_bead"] = {"width": 6e-3, "thickness": 4e-4}
+    raw["variables"] = [raw["variables"][2]] + [
+        {"name": n, "lower": lo, "upper": hi, "start": s} for n, lo, hi, s in
+        (("thickness", 5e-5, 5e-4, 2e-4), ("rim_bead.thickness", 5e-5, 1e-3, 4e-4))]
+    model = ContainerModel(parse(raw, "tests/data/cup.toml"))
+    names = ["stress_ks", "buckling_factor_ks"]
+    assert set(names) <= model.differentiable()
+    x = model.x0
+    grads = model.gradient(x, names)
+    for j, name in enumerate(model.names):
+        h = 1e-6 * max(abs(x[j]), 1.0) if "thickness" not in name else 1e-4 * x[j]
+        xp, xm = x.copy(), x.copy()
+        xp[j] += h
+        xm[j] -= h
+        p, m = model.outputs(xp), model.outputs(xm)
+        for k in names:
+            fd = (p[k] - m[k]) / (2 * h)
+            # central differences of full analyses at these steps: measured 1e-9 to 2.2e-8
+            # relative with the shell side's branch at 532c47c; 1e-6 leaves room for
+            # round-off elsewhere, far below a dropped term (1e-3 and more)
+            assert grads[k][j] == pytest.approx(fd, rel=1e-6), (k, name)
