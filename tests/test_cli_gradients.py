@@ -83,3 +83,12 @@ def test_design_needs_gradients(tmp_path, capsys):
     study.write_text(HS071.format(sleep=0.0))
     assert main(["check", str(study), "--design", "a=2"]) == 2
     assert "--gradients" in capsys.readouterr().err
+
+
+def test_a_failing_design_is_one_line(tmp_path, capsys):
+    study = tmp_path / "hs071.toml"
+    study.write_text(HS071.format(sleep=0.0).replace(
+        "sleep = 0.0", 'sleep = 0.0\nfail_above = {variable = "b", value = 4.9}'))
+    assert main(["check", "--gradients", str(study), "--design", "b=4.95"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "cannot be evaluated" in err[0]
