@@ -31,7 +31,9 @@ workers = 1
 def study_folder(tmp_path_factory):
     tmp = tmp_path_factory.mktemp("report")
     path = tmp / "hs071.toml"
-    path.write_text(HS071.format(sleep=0.0) + SWEEP)
+    # FD gradients: a log with probes, which the report and the reader show apart
+    path.write_text(HS071.format(sleep=0.0).replace("[optimize]", '[optimize]\ngradients = "fd"')
+                    + SWEEP)
     out = tmp / "out"
     assert main(["run", str(path), "--out", str(out)]) == 0
     assert main(["sweep", str(path), "--out", str(out)]) == 0
