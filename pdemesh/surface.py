@@ -284,7 +284,17 @@ class PDESurface:
         N = n_max if modes is None else int(modes)
         if not 0 <= N <= n_max:
             raise ValueError(f"modes must be in [0, {n_max}] for {M} samples, got {modes}")
-        data = boundary_data(*curves, s=s, t=t)  # (M, 6, 3)
+        return cls.from_boundary_data(boundary_data(*curves, s=s, t=t), a=a, modes=N,
+                                      remainder=remainder)
+
+    @classmethod
+    def from_boundary_data(cls, data, *, a: float, modes: int, remainder=False) -> PDESurface:
+        """Surface from the samples (M, 6, 3) of X, X_u, X_uu at u = 0 and u = 1
+        (:func:`boundary_data`), N = ``modes`` checked by the caller. Linear in ``data`` for
+        fixed ``a`` (pdemesh.container.gradients builds derivative surfaces with it)."""
+        data = np.asarray(data, dtype=float)
+        M, N = data.shape[0], int(modes)
+        n_max = (M - 1) // 2
         G = _fourier(data, N)  # (N + 1, 2, 6, 3)
         A = _ModeBasis(a * np.arange(N + 1)).boundary_matrix()  # (N + 1, 6, 6)
         rhs = G.transpose(0, 2, 1, 3).reshape(N + 1, 6, 6)  # rows: BC; cols: (cos/sin, xyz)
@@ -418,6 +428,34 @@ class PDESurface:
         got = np.stack(got, axis=1)
         scale = np.max(np.abs(data), axis=(0, 2), keepdims=True) + 1e-300
         return float(np.max(np.abs(got - data) / scale))
+
+
+@_single_threaded
+def evaluate_stack(surfaces, u, v) -> np.ndarray:
+    """(k, P, 3): X of k surfaces with the same ``a`` and no remainder at the points (u, v)
+    (P,), the mode basis computed once for the union of their modes (the derivative surfaces
+    of one design: pdemesh.container.gradients)."""
+    surfaces = list(surfaces)
+    a = surfaces[0].a
+    if any(sf.a != a or sf._remainder is not None for sf in surfaces):
+        raise ValueError("evaluate_stack: surfaces need the same a and no remainder")
+    modes = np.unique(np.concatenate([np.arange(sf.n_modes + 1)[sf._active]
+                                      for sf in surfaces]))
+    coef = np.zeros((len(modes), 2, 6, 3 * len(surfaces)))
+    for k, sf in enumerate(surfaces):
+        rows = np.searchsorted(modes, np.arange(sf.n_modes + 1)[sf._active])
+        coef[rows, :, :, 3 * k:3 * k + 3] = sf._coef
+    basis = _ModeBasis(a * modes)
+    u, v = np.asarray(u, float).ravel(), np.asarray(v, float).ravel()
+    out = np.empty((len(u), 3 * len(surfaces)))
+    c6 = coef.transpose(0, 2, 1, 3).reshape(len(modes), 6, -1)  # (Na, 6, 2 * 3k)
+    for lo in range(0, len(u), _CHUNK):
+        sl = slice(lo, lo + _CHUNK)
+        F = np.matmul(basis(u[sl])[:, 0], c6).reshape(len(modes), -1, 2, 3 * len(surfaces))
+        nv = modes[:, None] * v[None, sl]
+        out[sl] = (F[:, :, 0] * np.cos(nv)[..., None] + F[:, :, 1] * np.sin(nv)[..., None]
+                   ).sum(axis=0)
+    return out.reshape(len(u), len(surfaces), 3).transpose(1, 0, 2)
 
 
 class _Remainder:

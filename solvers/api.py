@@ -47,7 +47,9 @@ def minimize(
     max_evaluations are taken from it). fd: 'forward' | 'central'; rel_step: relative FD step
     (default sqrt(eps) forward, eps^(1/3) central). tol: asked tolerance; feas_tol defaults to
     tol, kkt_tol to sqrt(tol). callback(row: dict) is called per iteration; returning True
-    stops. Backend-specific ``options`` are documented in each backend module.
+    stops. Derivatives are the problem's exact ones where it has them
+    (``Problem.with_gradient``; FD for the rest), else finite differences. Backend-specific
+    ``options`` are documented in each backend module.
     """
     if backend not in _MODULES:
         raise ValueError(f"unknown backend {backend!r}; valid backends: {', '.join(BACKENDS)}")

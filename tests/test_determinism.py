@@ -27,9 +27,10 @@ def _log(out: Path) -> list[tuple]:
                 for r in log.evaluation_rows()]
 
 
-@pytest.mark.parametrize("backend", ["casadi-ipopt",
-                                     pytest.param("scipy-bfgs-al", marks=pytest.mark.slow)])
-def test_two_runs_give_identical_logs(tmp_path, backend):
+@pytest.mark.parametrize("backend, gradients", [
+    ("casadi-ipopt", "fd"), pytest.param("scipy-bfgs-al", "fd", marks=pytest.mark.slow),
+    ("casadi-ipopt", "exact")])
+def test_two_runs_give_identical_logs(tmp_path, backend, gradients):
     study = tmp_path / "cup.toml"
     study.write_text(textwrap.dedent(f"""
         extends = "{(ROOT / 'tests' / 'data' / 'cup.toml').as_posix()}"
@@ -40,6 +41,7 @@ def test_two_runs_give_identical_logs(tmp_path, backend):
         [optimize]
         backend = "{backend}"
         max_evaluations = 40
+        gradients = "{gradients}"
         """))
     env = {k: v for k, v in os.environ.items() if k not in THREAD_VARIABLES}
     logs = []
@@ -48,5 +50,8 @@ def test_two_runs_give_identical_logs(tmp_path, backend):
         subprocess.run([sys.executable, "-m", "pdemesh.cli", "run", str(study), "--out", str(out)],
                        check=True, env=env, capture_output=True, timeout=600)
         logs.append(_log(out))
-    assert len(logs[0]) == len(logs[1]) == 40
+    if gradients == "fd":  # the budget runs out: base points and their probes
+        assert len(logs[0]) == len(logs[1]) == 40
+    else:  # exact gradients: no probes, and IPOPT converges before the budget
+        assert 5 <= len(logs[0]) == len(logs[1]) <= 40
     assert logs[0] == logs[1]

@@ -132,6 +132,21 @@ class ContainerModel(Model):
         """The pool's shared folder (or None) for the FD probes' base modes and claims."""
         self.probe_bases.folder = None if folder is None else Path(folder)
 
+    constant_outputs = frozenset(("volume_target", "stress_limit", "buckling_min"))
+    last: tuple | None = None  # (design bytes, ContainerAnalysis) of the latest evaluation
+
+    def differentiable(self) -> frozenset:
+        """Outputs with exact gradients (:mod:`pdemesh.container.gradients`)."""
+        from pdemesh.container import gradients
+
+        return gradients.differentiable(self)
+
+    def outputs_and_gradient(self, x, names=None) -> tuple[dict, dict]:
+        """Outputs of x and the exact gradients of ``names`` from one analysis."""
+        from pdemesh.container import gradients
+
+        return gradients.outputs_and_gradient(self, x, names)
+
     @classmethod
     def from_config(cls, cfg: ContainerConfig, **kwargs) -> ContainerModel:
         return cls(cfg, **kwargs)
@@ -506,8 +521,14 @@ class ContainerModel(Model):
         return certify(self, np.asarray(x, float), **options)
 
     def outputs(self, x, base=None) -> dict:
-        """Every output of design x (SI units); raises a DesignError for a bad design."""
-        return self.analyse(x, base=base).info
+        """Every output of design x (SI units); raises a DesignError for a bad design.
+        The analysis of the latest design that is not an FD probe is kept (``last``): its
+        exact gradient (:meth:`outputs_and_gradient`) reuses it. x None: the start design."""
+        x = self.x0 if x is None else np.asarray(x, dtype=float)
+        a = self.analyse(x, base=base)
+        if base is None or np.array_equal(base, x):
+            self.last = (x.tobytes(), a)
+        return a.info
 
 
 __all__ = ["ContainerAnalysis", "ContainerModel", "DesignError", "ks_max", "stress_limit"]
