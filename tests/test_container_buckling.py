@@ -290,7 +290,8 @@ def test_log_the_same_with_one_worker_or_two_sharing_modes(tmp_path, backend):
             f'[study]\nout = "{tmp_path / f"out{workers}"}"\n'
             '[mesh]\nn_triangles = 1500\n'
             '[model]\nthickness = 2e-4\nrim_zone = 0.0\nbuckling_min = 3.0\n'
-            f'[optimize]\nbackend = "{backend}"\nmax_evaluations = 30\nworkers = {workers}\n')
+            f'[optimize]\nbackend = "{backend}"\nmax_evaluations = 30\nworkers = {workers}\n'
+            'gradients = "fd"\n')  # FD probes: what the pool's workers share modes for
         pdemesh.study.run(study, report=False, progress=False, certify=False)
         with pdemesh.study.open(tmp_path / f"out{workers}") as st:
             ev = st.log.evaluation_rows()
