@@ -320,19 +320,20 @@ class _Attempt:
             grad[:] /= run.fscale
         return value / run.fscale
 
-    def eq_con(self, result, z, grad):
-        rec, _, Je, _ = self.data(z, grad.size > 0)
-        w = self.run.weights["eq"]
-        result[:] = w * rec.eq
+    def _constraints(self, kind: str, result, z, grad):
+        """NLopt's vector constraint callback for ``kind`` ("eq" or "ineq"): the scaled
+        values, and their Jacobian when NLopt asks for it."""
+        rec, _, Je, Ji = self.data(z, grad.size > 0)
+        w = self.run.weights[kind]
+        result[:] = w * (rec.eq if kind == "eq" else rec.ineq)
         if grad.size > 0:
-            grad[:, :] = w[:, None] * Je
+            grad[:, :] = w[:, None] * (Je if kind == "eq" else Ji)
+
+    def eq_con(self, result, z, grad):
+        self._constraints("eq", result, z, grad)
 
     def ineq_con(self, result, z, grad):
-        rec, _, _, Ji = self.data(z, grad.size > 0)
-        w = self.run.weights["ineq"]
-        result[:] = w * rec.ineq
-        if grad.size > 0:
-            grad[:, :] = w[:, None] * Ji
+        self._constraints("ineq", result, z, grad)
 
     def solve(self) -> Outcome:
         """AUGLAG from x, restarted as the module docstring says."""
