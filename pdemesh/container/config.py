@@ -139,14 +139,13 @@ class ContainerConfig:
 
     def _thinnest_formed(self) -> float:
         """The formed start design's thinnest wall at the gauge's lower bound (m)."""
-        from pdemesh.container import forming
+        from pdemesh.container import bands, forming
         from pdemesh.errors import GeometryError
         from pdemesh.geometry import build_design
 
         d = build_design(self.geometry, self.variables.values(self.variables.x0))
-        axis = 0.5 * (d.curves["p0"].centroid[:2] + d.curves["p1"].centroid[:2])
         try:
-            _, ratio = forming.design_ratio(self.model.forming, d.surface, axis)
+            _, ratio = forming.design_ratio(self.model.forming, d.surface, bands.axis_of(d))
         except GeometryError as exc:
             raise InputError(f"the start design cannot be vacuum-formed: {exc}",
                              source=self.source, key="model.forming") from None

@@ -186,9 +186,13 @@ class ContainerModel(Model):
                                                    self.meridian_fraction(d))
 
     def meridian_fraction(self, d: Design) -> thickness_profile.MeridianFraction:
-        """s(u) of design d (the thickness profile's coordinate along the wall)."""
-        axis = 0.5 * (d.curves["p0"].centroid[:2] + d.curves["p1"].centroid[:2])
-        return thickness_profile.MeridianFraction(d.surface, axis)
+        """s(u) of design d (the thickness profile's coordinate along the wall), built once
+        per design: the mass and the element thicknesses of one evaluation share it."""
+        kept = getattr(self, "_fraction", None)
+        if kept is None or kept[0] is not d.surface:
+            kept = self._fraction = (d.surface, thickness_profile.MeridianFraction(
+                d.surface, bands.axis_of(d)))
+        return kept[1]
 
     def _mass(self, m: Measures, d: Design, edges: dict) -> float:
         """Density x (wall thickness x (wall + base area) + the bands' extra thickness x their
