@@ -70,22 +70,25 @@ def run(sizes=SIZES, ccx_max: int = 16000, progress: bool = False) -> list[dict]
 
 
 def window(n_triangles: int, start: float, end: float, speed: float = 1e-3,
-           increment: float = 3e-7) -> dict:
+           increment: float = 3e-7, mass_scale: float = 1.0, **options) -> dict:
     """The CalculiX crush of the imperfect wall to ``end`` (m): static to ``start`` (m) in
     increments of TRAVEL / STEPS, then dynamic at ``speed`` (m/s) from the initial travel
-    ``increment`` (m) on; its peak, where the path ended and the largest kinetic / internal
-    energy up to the peak."""
+    ``increment`` (m) on, the density times ``mass_scale``; its peak, where the path ended
+    and the largest kinetic energy / platen work up to the peak. ``options`` go to
+    ``shell.crush`` (``keep_dir``, ``timeout``, ...)."""
     model, _ = crush_wall(n_triangles)
     steps = max(1, round(STEPS * end / TRAVEL))
     t0 = time.perf_counter()
     r = crush(model, end, backend="calculix", load_steps=steps, layers=LAYERS,
-              quasi_static=QuasiStatic(start / end, speed, increment=increment))
+              quasi_static=QuasiStatic(start / end, speed, increment=increment,
+                                       mass_scale=mass_scale), **options)
     p = r.result.path
     return {"triangles": model.n_elements, "backend": "calculix window",
             "seconds": time.perf_counter() - t0, "peak N": r.peak_force,
             "travel at peak mm": 1e3 * r.travel_at_peak, "stiffness N/mm": 1e-3 * r.stiffness,
             "increments": len(p), "end travel mm": 1e3 * float(p["travel"].iloc[-1]),
-            "last N": float(p["force"].iloc[-1]), "kinetic/internal": kinetic_fraction(p)}
+            "last N": float(p["force"].iloc[-1]), "kinetic/work": kinetic_fraction(p),
+            "mass scale": mass_scale, "speed mm/s": 1e3 * speed}
 
 
 def main() -> None:

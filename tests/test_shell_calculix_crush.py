@@ -78,6 +78,34 @@ def test_static_then_dynamic_steps(tmp_path):
     assert max(len(f) for f in fields) <= 20
 
 
+def _densities(text):
+    return re.findall(r"\*DENSITY\n(.+)\n", text)
+
+
+def test_mass_scale_only_in_the_dynamic_step(tmp_path):
+    """mass_scale multiplies the deck's density; the static-only deck keeps the material's.
+    ccx uses the density only for inertia (and gravity loads, which the crush deck has not),
+    so the static step before the dynamic one is the same as without scaling."""
+    plain, _ = _deck(tmp_path, QuasiStatic(start=0.25, speed=2e-3))
+    scaled, _ = _deck(tmp_path, QuasiStatic(start=0.25, speed=2e-3, mass_scale=1e4))
+    static, _ = _deck(tmp_path, None)
+    assert _densities(static) == _densities(plain) == ["1000"]
+    assert _densities(scaled) == ["10000000"]
+    assert "GRAV" not in scaled and "CENTRIF" not in scaled
+    # nothing else of the deck changes (the density's data line is the only difference)
+    assert scaled.replace("*DENSITY\n10000000\n", "*DENSITY\n1000\n") == plain
+
+
+def test_kinetic_energy_of_the_scaled_mass():
+    """The energy of the scaled model: exactly mass_scale times the unscaled one (linear in
+    the density), so the kinetic fraction is that of the model ccx integrated."""
+    nodes = np.array([[0.0, 0, 0], [1, 0, 0], [0, 1, 0]])
+    model = ShellModel(nodes, np.array([[0, 1, 2]]), 1e-3, Material(1e9, 0.3, density=1000.0))
+    V = np.array([[1, 0.0, 0.0, -1e-3], [2, 0.0, 0.0, -1e-3], [3, 0.0, 0.0, -1e-3]])
+    assert kinetic_energy(model, 1e4)(V) == pytest.approx(1e4 * kinetic_energy(model)(V),
+                                                          rel=1e-12)
+
+
 def test_static_only_and_dynamic_only_steps(tmp_path):
     text, _ = _deck(tmp_path, None)
     assert text.count("*STEP") == 1 and "*STATIC\n0.125, 1.0, 0.000125, 0.125\n" in text
@@ -133,7 +161,8 @@ def test_path_read_from_the_dat_format():
 
 def test_bad_quasi_static_inputs():
     for bad in (dict(start=1.0), dict(start=-0.1), dict(speed=0.0), dict(alpha=0.1),
-                dict(increment=0.0)):
+                dict(increment=0.0), dict(mass_scale=0.5), dict(mass_scale=float("inf")),
+                dict(mass_scale=float("nan"))):
         with pytest.raises(InputError, match="QuasiStatic"):
             QuasiStatic(**bad)
     m = _tube()
@@ -142,3 +171,21 @@ def test_bad_quasi_static_inputs():
     no_mass = _tube(density=0.0)
     with pytest.raises(InputError, match="density"):
         crush(no_mass, 4e-4, backend="calculix", quasi_static=QuasiStatic())
+
+
+def test_message_flags_a_path_that_is_not_quasi_static():
+    """The message states the kinetic fraction up to the peak and flags it above
+    KINETIC_LIMIT (then the located peak is a dynamic one, not the quasi-static crush's)."""
+    import pandas as pd
+
+    from pdemesh.shell.calculix.crush import KINETIC_LIMIT, _message
+    from pdemesh.shell.options import Section
+
+    q = QuasiStatic(start=0.5, mass_scale=1e4)
+    for ke, flagged in ((0.5 * KINETIC_LIMIT, False), (2 * KINETIC_LIMIT, True)):
+        # the peak in the second row; the kinetic energy after it does not count
+        path = pd.DataFrame({"travel": [1.0, 2.0, 3.0], "force": [1.0, 2.0, 1.0],
+                             "work": [0.5, 2.0, 3.5], "kinetic": [np.nan, 2.0 * ke, 100.0]})
+        msg = _message(Section(layers=4), q, path, 1.0, True, [])
+        assert f"density x 1e+04 (kinetic energy / platen work up to the peak {ke:.2g}" in msg
+        assert ("NOT quasi-static" in msg) == flagged

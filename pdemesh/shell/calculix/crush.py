@@ -26,6 +26,7 @@ import re
 import shutil
 import tempfile
 import time
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -40,6 +41,7 @@ from .deck import write_deck
 from .parse import parse_sta
 from .run import _JOB, _execute, find_ccx
 
+KINETIC_LIMIT = 1e-3  # kinetic energy / platen work above which a path is not quasi-static
 _HEADER = re.compile(r"^\s*(.+?)\s+(?:\(\S+\)\s+)?for set (\S+) and time\s+(\S+)")
 
 
@@ -58,14 +60,15 @@ def _blocks(text: str):
         yield (*cur, rows)
 
 
-def kinetic_energy(model: ShellModel):
+def kinetic_energy(model: ShellModel, mass_scale: float = 1.0):
     """A function of ccx's printed corner velocities (k, 4: id, vx, vy, vz) giving the
     kinetic energy (J) of the velocity field interpolated linearly on the facets:
     1/2 sum_e rho t_e A_e / 12 (sum_a |v_a|^2 + |sum_a v_a|^2), the linear triangle's
-    consistent mass (ccx's S6 mass sits mostly on the mid-side nodes, not printed)."""
+    consistent mass (ccx's S6 mass sits mostly on the mid-side nodes, not printed), with
+    rho the density times ``mass_scale`` (the deck's: the energy of the scaled model)."""
     p = model.nodes[model.triangles]
     area = 0.5 * np.linalg.norm(np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]), axis=1)
-    m_e = model.material.density * model.element_thickness() * area / 12.0
+    m_e = mass_scale * model.material.density * model.element_thickness() * area / 12.0
 
     def energy(V: np.ndarray) -> float:
         v = np.zeros((model.n_nodes, 3))
@@ -134,7 +137,9 @@ def crush_calculix(model: ShellModel, section: Section, newton: Newton, *,
     sta, dat = folder / f"{_JOB}.sta", folder / f"{_JOB}.dat"
     iterations = parse_sta(sta.read_text())[0] if sta.exists() else 0
     after = 1.0 if quasi_static is not None and quasi_static.start > 0 else 0.0
-    path, U = (read_path(dat.read_text(), info["platen_refs"], kinetic_energy(model), after)
+    scale = 1.0 if quasi_static is None else quasi_static.mass_scale
+    path, U = (read_path(dat.read_text(), info["platen_refs"], kinetic_energy(model, scale),
+                         after)
                if dat.exists() else (None, None))
     if path is None or not len(path):
         raise CalculixError(f"ccx crush failed (exit {proc.returncode}): "
@@ -149,6 +154,8 @@ def crush_calculix(model: ShellModel, section: Section, newton: Newton, *,
         disp[U[:, 0].astype(np.int64) - 1, :3] = U[:, 1:4]
     nan = np.full(model.n_elements, np.nan)
     msg = _message(section, quasi_static, path, reached, converged, errors)
+    if "NOT quasi-static" in msg:
+        warnings.warn(msg, UserWarning, stacklevel=2)
     if keep_dir is None and converged:
         shutil.rmtree(folder, ignore_errors=True)
     return ShellResult(disp, np.zeros_like(disp), nan, nan.copy(), nan.copy(), converged,
@@ -166,12 +173,20 @@ def kinetic_fraction(path: pd.DataFrame) -> float:
     return float(ratio.max()) if ratio.notna().any() else float("nan")
 
 
+def _dynamic_part(quasi_static: QuasiStatic, path) -> str:
+    """How the dynamic step ran and how quasi-static it stayed (flagged above
+    ``KINETIC_LIMIT``: the peak is then that of a dynamic, not a quasi-static, crush)."""
+    q, ke = quasi_static, kinetic_fraction(path)
+    scaled = f", density x {q.mass_scale:.3g}" if q.mass_scale != 1.0 else ""
+    flag = (f"; NOT quasi-static: above {KINETIC_LIMIT:g}, lower mass_scale or speed"
+            if ke > KINETIC_LIMIT else "")
+    return (f"static to {q.start:.3g} of the travel, then dynamic at {1e3 * q.speed:.3g} mm/s"
+            f"{scaled} (kinetic energy / platen work up to the peak {ke:.2g}{flag})")
+
+
 def _message(section: Section, quasi_static, path, reached: float, converged: bool,
              errors) -> str:
-    how = ("static" if quasi_static is None else
-           f"static to {quasi_static.start:.3g} of the travel, then dynamic at "
-           f"{1e3 * quasi_static.speed:.3g} mm/s (kinetic energy / platen work up to the peak "
-           f"{kinetic_fraction(path):.2g})")
+    how = "static" if quasi_static is None else _dynamic_part(quasi_static, path)
     msg = (f"ccx S6 NLGEOM crush ({how}), {section.layers} layer(s), reached travel "
            f"fraction {reached:.4g}")
     return msg + ("" if converged else "; NOT converged: " + "; ".join(errors[:2]))

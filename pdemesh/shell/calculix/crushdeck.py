@@ -51,12 +51,19 @@ class QuasiStatic:
             highest frequencies)
     increment  the dynamic step's initial travel increment (m; None: the static one,
             travel / load_steps); ccx grows it up to the static one where Newton converges
+    mass_scale  factor (>= 1) on the material's density in the deck (mass scaling): only the
+            dynamic step has inertia (the crush deck has no gravity loads), so the static
+            step is unchanged. The inertia M / dt^2 that lets Newton pass the snap grows with
+            it; the response stays quasi-static while the kinetic energy (which grows with
+            mass_scale x speed^2) stays a small fraction of the platen's work up to the peak:
+            the result's message states that fraction (``crush.kinetic_fraction``)
     """
 
     start: float = 0.25
     speed: float = 1e-3
     alpha: float = -0.05
     increment: float | None = None
+    mass_scale: float = 1.0
 
     def __post_init__(self):
         if not 0.0 <= self.start < 1.0:
@@ -68,6 +75,9 @@ class QuasiStatic:
         if self.increment is not None and not (np.isfinite(self.increment)
                                                and self.increment > 0):
             raise InputError(f"QuasiStatic: increment must be > 0 (m), got {self.increment!r}")
+        if not (np.isfinite(self.mass_scale) and self.mass_scale >= 1.0):
+            raise InputError(f"QuasiStatic: mass_scale must be >= 1 (finite), "
+                             f"got {self.mass_scale!r}")
 
 
 def _g(x: float) -> str:
@@ -94,6 +104,15 @@ def _without_equations(model: str) -> str:
         if not skip:
             out.append(line)
     return "\n".join(out) + "\n"
+
+
+def _scaled_density(model: str, factor: float) -> str:
+    """The model part with the data line of each ``*DENSITY`` card multiplied by ``factor``."""
+    lines = model.splitlines()
+    for i in range(1, len(lines)):
+        if lines[i - 1].split(",")[0].strip().upper() == "*DENSITY":
+            lines[i] = _g(float(lines[i].split(",")[0]) * factor)
+    return "\n".join(lines) + "\n"
 
 
 def _driven_nodes(cards: list[str], platens: list) -> list[str]:
@@ -150,6 +169,8 @@ def crush_steps(text: str, n: int, platens: list, load_steps: int,
                  *_outputs(n, platens, True, False), "*END STEP"]
         return model + "\n".join(lines) + "\n"
     q = quasi_static
+    if q.mass_scale != 1.0:
+        model = _scaled_density(model, q.mass_scale)
     period = (1.0 - q.start) * travel / q.speed  # s
     lines = ["*AMPLITUDE, NAME=RAMP, TIME=TOTAL TIME"]
     if q.start > 0:
