@@ -189,3 +189,34 @@ def test_message_flags_a_path_that_is_not_quasi_static():
         msg = _message(Section(layers=4), q, path, 1.0, True, [])
         assert f"density x 1e+04 (kinetic energy / platen work up to the peak {ke:.2g}" in msg
         assert ("NOT quasi-static" in msg) == flagged
+
+
+@pytest.mark.ccx
+def test_mass_scaled_tube_keeps_its_peak(ccx):
+    """The short plastic tube crushed in ccx, static to 0.1 mm then dynamic at 1 mm/s to
+    0.4 mm (its plastic peak near 0.195 mm in the dynamic step): density x 100 gives the
+    unscaled peak, density x 1e6 does not and is flagged.
+
+    Tolerance: the platen's extra work in the scaled run is the extra kinetic energy it
+    stores, so the force differs by about dKE/dw <= KE_max / dw over the dynamic travel dw:
+    the kinetic fraction (1.1e-6 measured at x 100) times W / (F dw) (about 1.5 here) is
+    below 1e-5 of the peak; ccx's increments near the peak are the same with and without
+    scaling (measured 0.005 %, 9350.6 against 9351.1 N). 1e-3 keeps margin for ccx's
+    increment control and still fails by far at x 1e6 (measured +5.6 %, kinetic fraction
+    6.3e-3)."""
+    m = _tube()
+
+    def run(scale):
+        q = QuasiStatic(0.25, 1e-3, increment=8e-6, mass_scale=scale)
+        return crush(m, 4e-4, backend="calculix", ccx=ccx, load_steps=16, layers=2,
+                     quasi_static=q)
+
+    ref, scaled = run(1.0), run(1e2)
+    assert ref.travel_at_peak > 1e-4  # the peak lies in the dynamic step
+    assert abs(scaled.peak_force / ref.peak_force - 1) < 1e-3
+    assert kinetic_fraction(scaled.result.path) < 1e-5
+    assert "NOT quasi-static" not in scaled.message
+    with pytest.warns(UserWarning, match="NOT quasi-static"):
+        over = run(1e6)
+    assert over.peak_force > (1 + 1e-2) * ref.peak_force
+    assert "NOT quasi-static" in over.message

@@ -155,7 +155,7 @@ def crush_calculix(model: ShellModel, section: Section, newton: Newton, *,
     nan = np.full(model.n_elements, np.nan)
     msg = _message(section, quasi_static, path, reached, converged, errors)
     if "NOT quasi-static" in msg:
-        warnings.warn(msg, UserWarning, stacklevel=2)
+        warnings.warn(msg, UserWarning, stacklevel=3)
     if keep_dir is None and converged:
         shutil.rmtree(folder, ignore_errors=True)
     return ShellResult(disp, np.zeros_like(disp), nan, nan.copy(), nan.copy(), converged,
