@@ -12,6 +12,8 @@ peak resident memory so far (the process's high-water mark: native; ccx's childr
 ends at a bifurcation just before the peak; ``window(n, start, end)`` runs the CalculiX crush
 to ``end`` (m) with the static step to ``start`` and the quasi-static dynamic step after it
 (``calculix.QuasiStatic``), which passes the snap and locates ccx's peak.
+``PDEMESH_BENCH_MASS_SCALES`` (e.g. "1,10,100"; default none: minutes each) adds the 1.5k
+window rows of WINDOW at those density scales (``QuasiStatic.mass_scale``).
 """
 
 from __future__ import annotations
@@ -31,6 +33,7 @@ from pdemesh.shell.calculix.crush import kinetic_fraction
 from pdemesh.verification.plastic import THICKNESS, container_wall
 
 SIZES = (1500, 16000)
+WINDOW = (1500, 3.16e-4, 3.195e-4)  # triangles, static to (m), dynamic to (m)
 TRAVEL, STEPS, LAYERS, AMPLITUDE = 6e-4, 30, 4, 0.05 * THICKNESS
 
 
@@ -96,6 +99,10 @@ def main() -> None:
     sizes = tuple(int(s) for s in env.split(",")) if env else SIZES
     ccx_max = int(os.environ.get("PDEMESH_BENCH_CCX_MAX", "16000"))
     print_table("Crush of the cone wall: native vs CalculiX NLGEOM", run(sizes, ccx_max, True))
+    scales = os.environ.get("PDEMESH_BENCH_MASS_SCALES")
+    if scales and shutil.which("ccx"):
+        rows = [window(*WINDOW, mass_scale=float(s)) for s in scales.split(",")]
+        print_table("CalculiX window of the 1.5k cone wall, mass-scaled", rows)
 
 
 if __name__ == "__main__":

@@ -15,6 +15,7 @@ material, platens tied by ``*EQUATION``, supports):
   the material's density carries the wall through the snap that ends the static path; the
   kinetic energy, printed per increment with the internal energy, states how quasi-static
   the path stayed. Travel and loads follow one ``*AMPLITUDE`` in total time over both steps.
+  ``mass_scale`` multiplies the deck's density (the only mass; the static step has none).
 
 The platens' nodes are driven by ``*BOUNDARY`` u_k = s w directly (the deck's ``*EQUATION``
 ties to the reference node removed: the same kinematics for a travel-driven platen, without
