@@ -216,3 +216,98 @@ def test_a_final_requirement_must_hold_on_every_mesh():
     assert t.loc["linear", "top.crush_load"] > 0 and pd.isna(t.loc["nonlinear",
                                                                    "top.crush_load"])
     assert any(c["check"].startswith("top.crush_load >= 2") for c in cert.checks)
+
+
+CASES = [  # two in-loop cases (one constrained, one not) and a final one with a requirement
+    {"name": "squeeze", "kind": "side_squeeze", "width": 0.01, "height": 0.01, "at": 0.03,
+     "travel": 1e-4, "limits": {"stiffness": {"min": 1.0}}},
+    {"name": "fill", "kind": "fill", "density": 1000.0},
+    {"name": "stack", "kind": "stack", "count": 30, "when": "final",
+     "limits": {"max_shear": {"max": 4.33e6}}},
+]
+
+
+@pytest.fixture(scope="module")
+def cased():
+    """A 600-triangle, 0.4 mm cup with CASES (its nonlinear rows converge), its certificate
+    on the study and 2x meshes, native, with the imperfect rows, and a plain analysis."""
+    raw = copy.deepcopy(RAW)
+    raw["mesh"]["n_triangles"] = 600
+    raw["model"]["thickness"] = 4e-4
+    raw["model"]["load_cases"] = CASES
+    model = ContainerModel(parse(raw, "cases.toml"))
+    cert = model.certificate(model.x0, factors=(1, 2), backends=("native",))
+    return model, cert, model.analyse(model.x0).info
+
+
+def test_every_row_carries_every_output_of_the_cases_it_computed(cased):
+    """Every ``<case>.<output>`` is a column, not only the constrained ones: the in-loop
+    cases in the linear and nonlinear rows, the final case in the native linear rows; a row
+    that did not compute a value has NaN (the imperfect rows analyse no case)."""
+    from pdemesh.container.loadcases import output_names
+
+    model, cert, info = cased
+    t = cert.table
+    assert (t["status"] == "ok").all(), t["status"]
+    names = output_names(model.spec.load_cases)
+    assert len(names) == 3 + 3 + 6 and set(names) <= set(t.columns)
+    assert cert.cases == {c["name"]: [n for n in names if n.startswith(c["name"] + ".")]
+                          for c in CASES}
+    final = [n for n in names if n.startswith("stack.")]
+    for r in t.to_dict("records"):
+        ran = {n for n in names if r["analysis"] in ("linear", "nonlinear")
+               and (n not in final or r["analysis"] == "linear")}
+        for n in names:
+            assert (np.isfinite(r[n]) and r[n] != 0) if n in ran else pd.isna(r[n]), (r, n)
+    # the study mesh's linear row is the study's own analysis, final cases included: the
+    # same analysis of the same mesh, so the same numbers to round-off (1e-12)
+    row = t[(t["mesh"] == "study") & (t["analysis"] == "linear")].iloc[0]
+    for n in names:
+        assert row[n] == pytest.approx(info[n], rel=1e-12), n
+
+
+def test_the_verdict_judges_only_the_constrained_and_required_values(cased):
+    """The unconstrained case outputs are shown, not judged: no check names them."""
+    _, cert, _ = cased
+    assert cert.checked == ["stress", "squeeze.stiffness", "mass", "stack.max_shear"]
+    judged = {c["check"].split(":")[0].split(" ")[0] for c in cert.checks}
+    assert {"squeeze.stiffness", "stack.max_shear"} <= judged
+    assert not judged & {"squeeze.force", "squeeze.max_shear", "fill.max_shear",
+                         "stack.buckling_factor"}
+
+
+def test_the_report_shows_each_case_in_a_table_of_its_own(cased, tmp_path):
+    """The main table keeps the judged values; each case has its own table, labelled with
+    the case's name in display units, with the rows that computed it; the report writes
+    them (the stored certificate goes through JSON, NaN included)."""
+    from pdemesh.study.log import dumps
+    from pdemesh.study.report import _certificate_cases
+    from pdemesh.study.report.document import Document
+    from pdemesh.study.report.tables import certificate_case_tables, certificate_tables
+
+    model, cert, _ = cased
+    stored = json.loads(dumps(cert.to_dict()))
+    main_table, _ = certificate_tables(model.schema, stored)
+    assert "squeeze: stiffness [N/mm]" in main_table and "stack: max shear [MPa]" in main_table
+    assert not any(c.startswith("fill:") for c in main_table.columns)
+    tables = dict(certificate_case_tables(model.schema, stored))
+    assert list(tables) == ["squeeze", "fill", "stack"]
+    t = cert.table
+    for case, rows in (("fill", ("linear", "nonlinear")), ("stack", ("linear",))):
+        shown = tables[case]
+        assert list(zip(shown["mesh"], shown["analysis"], strict=True)) == [
+            (m, a) for m in ("study", "2x") for a in rows]
+        expect = t[t["analysis"].isin(rows)]
+        # display units: Pa -> MPa, m -> mm, exactly the schema's scales
+        assert shown["fill: max shear [MPa]" if case == "fill" else "stack: max shear [MPa]"
+                     ].tolist() == pytest.approx((1e-6 * expect[f"{case}.max_shear"]).tolist(),
+                                                 rel=1e-15)
+    assert tables["stack"].columns.tolist()[3:] == [
+        "stack: load [N]", "stack: max shear [MPa]", "stack: max displacement [mm]",
+        "stack: buckling factor", "stack: max shear ks [MPa]", "stack: buckling factor ks"]
+    doc = Document(tmp_path)
+    _certificate_cases(doc, model.schema, stored)
+    html = "".join(doc.html)
+    for case in ("squeeze", "fill", "stack"):
+        assert f'id="certificate-{case}"' in html
+    assert "squeeze: force [N]" in html and "fill: max displacement [mm]" in html

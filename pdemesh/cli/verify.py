@@ -1,7 +1,8 @@
 """``pdemesh verify RESULTS_DIR``: the convergence certificate of a study's optimum.
 
 Re-analyses the optimum on refined meshes and with CalculiX (see
-:mod:`pdemesh.container.certificate`), prints the table and the checks, stores them in the log
+:mod:`pdemesh.container.certificate`), prints the table, one table per load case and the
+checks, stores them in the log
 and rewrites the report. Exit code 0 when every check passes, 1 when one fails.
 """
 
@@ -89,11 +90,12 @@ def print_certificate(cert: dict, folder, width: int | None = None) -> None:
     terminal's width (``width``, default shutil.get_terminal_size): a failed analysis's
     message is numbered in the table and printed in full below it."""
     import pdemesh.study
-    from pdemesh.study.report.tables import certificate_tables
+    from pdemesh.study.report.tables import certificate_case_tables, certificate_tables
 
     width = width or shutil.get_terminal_size().columns
     with pdemesh.study.open(folder) as st:
         table, _ = certificate_tables(st.schema, cert)
+        cases = certificate_case_tables(st.schema, cert)
     notes = []
     if "status" in table:
         def short(status):
@@ -109,6 +111,10 @@ def print_certificate(cert: dict, folder, width: int | None = None) -> None:
                           line_width=width))
     for k, text in enumerate(notes, 1):
         print(textwrap.fill(text, width, initial_indent=f"[{k}] ", subsequent_indent="    "))
+    for case, rows in cases:
+        print(f"load case {case}, all its outputs:")
+        print(rows.to_string(index=False, na_rep="-", float_format=lambda v: f"{v:.5g}",
+                             line_width=width) if len(rows) else "(no analysis computed it)")
     for c in cert["checks"]:
         mark = "PASS" if c["passed"] else "FAIL"
         value = f" {100 * c['value']:.2f} % (limit {100 * c['limit']:.0f} %)" if "value" in c \

@@ -15,8 +15,15 @@ A design found on the study mesh is re-analysed on meshes with ``factors`` times
   dimples), loaded up to ``reserve`` times the design load (native; CalculiX has no
   imperfection input here). Its ``load carried`` is the largest load factor reached.
 
-One row per (mesh, backend, analysis) holds the values the constraints bound. The verdict,
-with the tolerances of the acceptance rules:
+One row per (mesh, backend, analysis) holds the values the constraints bound (the checked
+outputs, ``Certificate.checked``: what each inequality constraint bounds, the mass and the
+final cases' required values) and every output of every load case, ``<case>.<output>``
+(``Certificate.cases``, by case): the in-loop cases in every row that analyses the wall
+(linear and nonlinear, both codes), the final cases in the native linear rows, where they run.
+A value a row did not compute (a final case elsewhere, any case in the imperfect rows, a
+failed analysis) is missing (NaN), never 0. The verdict judges the checked outputs alone; the
+other case outputs are shown for the reader. The verdict, with the tolerances of the
+acceptance rules:
 
 - mesh convergence: every constrained value changes by less than ``mesh_tol`` (3 %) between
   the two finest meshes, native solver, linear and nonlinear;
@@ -58,6 +65,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import pandas as pd
 
+from pdemesh.container.loadcases import output_names
 from pdemesh.container.requirements import (
     final_requirements,
     requirement_checks,
@@ -86,6 +94,8 @@ class Certificate:
     # load paths of the nonlinear analyses that have one: "mesh, analysis" ->
     # {"load_factor": [...], "max_displacement": [...] (m)}
     paths: dict = field(default_factory=dict)
+    checked: list[str] = field(default_factory=list)  # the outputs the verdict judges
+    cases: dict = field(default_factory=dict)  # load case -> its outputs, <case>.<output>
 
     @property
     def passed(self) -> bool:
@@ -93,7 +103,8 @@ class Certificate:
 
     def to_dict(self) -> dict:
         return {"table": self.table.to_dict("records"), "checks": self.checks,
-                "passed": self.passed, "paths": self.paths}
+                "passed": self.passed, "paths": self.paths, "checked": self.checked,
+                "cases": self.cases}
 
 
 def checked_outputs(schema) -> list[str]:
@@ -101,6 +112,13 @@ def checked_outputs(schema) -> list[str]:
     value, e.g. the maximum stress and not its KS bound) and the mass."""
     out = [c.shows or c.output for c in schema.inequalities]
     return list(dict.fromkeys(out + [schema.objective]))
+
+
+def case_outputs(model) -> dict[str, list[str]]:
+    """Every output of each load case of the model, ``<case>.<output>`` by case name (the
+    schema's names, without the limits): every row shows them, the verdict judges none that
+    :func:`checked_outputs` and the requirements do not name."""
+    return {c.name: output_names([c]) for c in model.spec.load_cases}
 
 
 def refined_config(cfg, factor: float):
@@ -268,7 +286,9 @@ def certify(model, x, *, factors=(1, 2, 4), backends=("native", "calculix"),
     ``calculix_buckling_factors`` and ``calculix_nonlinear_factors`` those its buckling and
     NLGEOM analyses run on (subsets of ``factors``; factors outside it are ignored);
     ``progress(text)`` is told of each case as it starts and as it ends."""
-    outputs = checked_outputs(model.schema) + requirement_outputs(model)
+    checked = checked_outputs(model.schema) + requirement_outputs(model)
+    cases = case_outputs(model)
+    outputs = list(dict.fromkeys(checked + [o for names in cases.values() for o in names]))
     tell = progress or (lambda text: None)
     ccx_at = {f for f in factors if f in set(calculix_factors) | set(calculix_buckling_factors)}
     ccx_buckle_at = set(calculix_buckling_factors)
@@ -309,11 +329,11 @@ def certify(model, x, *, factors=(1, 2, 4), backends=("native", "calculix"),
     paths = {f"{r['mesh']}, {r['analysis']}": r.pop("_path") for r in rows if "_path" in r}
     limits = [r.pop("_limits") for r in rows if "_limits" in r]
     table = pd.DataFrame(rows)
-    checks = _checks(table, outputs, factors, backends, mesh_tol, backend_tol)
+    checks = _checks(table, checked, factors, backends, mesh_tol, backend_tol)
     checks += limit_checks(table, model.schema, limits[0] if limits else {},
                            _label(max(factors)))
     checks += requirement_checks(table, model, limits[0] if limits else {})
-    return Certificate(table, checks, paths)
+    return Certificate(table, checks, paths, checked, cases)
 
 
 def limit_checks(table, schema, limits: dict, finest: str) -> list[dict]:

@@ -252,6 +252,11 @@ def _optional(s: Section, key: str) -> float | None:
     return s.finite(key, None, nonneg=True) if s.has(key) else None
 
 
+def output_names(cases) -> list[str]:
+    """Every output ``<case>.<output>`` of the cases, in their order (no limit outputs)."""
+    return [f"{c.name}.{o}" for c in cases for o, _ in OUTPUTS[c.kind]]
+
+
 def outputs(cases) -> list[tuple[str, str, str]]:
     """(name, label, SI unit) of every case output, ``<case>.<output>``."""
     rows = [(f"{c.name}.{o}", f"{c.name}: {o.replace('_', ' ')}" + (

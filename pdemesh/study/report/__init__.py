@@ -131,6 +131,7 @@ def _optimisation(doc, st, runs, ev, iters, opt_runs, study_tol, renders):
         doc.heading(f"Outputs at start and {what}", 3)
         doc.table(tables.outputs_table(schema, res.get("outputs_start", {}),
                                        res.get("outputs", {}), f"{what} ({best})"), "outputs")
+        _final_cases_note(doc, res, st.meta.get("certificate"))
         for label, key in (("start", "warnings_start"), (what, "warnings")):
             for w in res.get(key) or []:
                 doc.para(f"Warning ({label}): {w}.", note=True)
@@ -145,7 +146,8 @@ def _optimisation(doc, st, runs, ev, iters, opt_runs, study_tol, renders):
         doc.heading(f"Convergence certificate of the {cert.get('run', '')} optimum", 3)
         verdict = "passed" if cert["passed"] else "FAILED"
         doc.para(f"The optimum re-analysed on refined meshes and with a second code: {verdict}. "
-                 "Values are the constrained quantities (true maxima, not their KS bounds). "
+                 "Values are the constrained quantities (true maxima, not their KS bounds) and "
+                 "the final load cases' required values, which the checks judge. "
                  "Analyses: linear (small displacements, the study's material, with the linear "
                  "buckling factor), nonlinear (large rotations with J2 plasticity, the paper's "
                  "analysis) and imperfect (the nonlinear analysis with the first buckling mode "
@@ -156,6 +158,7 @@ def _optimisation(doc, st, runs, ev, iters, opt_runs, study_tol, renders):
                  note=not cert["passed"])
         analyses, checks = tables.certificate_tables(schema, cert)
         doc.table(analyses, "certificate")
+        _certificate_cases(doc, schema, cert)
         doc.table(checks, "certificate-checks")
         if cert.get("paths"):
             plots.load_paths(doc, cert["paths"])
@@ -168,6 +171,33 @@ def _optimisation(doc, st, runs, ev, iters, opt_runs, study_tol, renders):
             doc.heading("Renders and VTU files")
             analyses = render_designs(doc, st.meta, designs)
         testmachine.section(doc, st.meta, designs[-1], analyses)
+
+
+def _final_cases_note(doc, res: dict, cert: dict | None) -> None:
+    """Why a load case's outputs show '-' at the optimum: a final case (``when = "final"``)
+    runs in no optimiser evaluation; the certificate has its values."""
+    unrun = [k for k, v in (res.get("outputs") or {}).items() if "." in k and v is None]
+    if unrun:  # <case>.<output> names (the schema's only dotted names)
+        doc.para("'-' for a load case: one evaluated only at the end (when = \"final\"), "
+                 "which the optimiser's evaluations leave out; " + (
+                     "the certificate below gives its values on every mesh." if cert else
+                     "pdemesh verify (the convergence certificate) gives its values."))
+
+
+def _certificate_cases(doc, schema, cert: dict) -> None:
+    """The certificate's load cases, one small table each: every output of the case on every
+    mesh, code and analysis that computed it (shown for the reader; the checks judge only
+    the values in the table above)."""
+    cases = tables.certificate_case_tables(schema, cert)
+    if cases:
+        doc.para("Every output of each load case, one table per case, in the analyses that "
+                 "computed it: an in-loop case in every linear and nonlinear analysis, a "
+                 "final case (when = \"final\") in the native linear ones, no case in the "
+                 "imperfect runs. The checks judge only the constrained and required values "
+                 "of the table above; the others are shown for the reader.")
+    for case, table in cases:
+        doc.para(f"Load case {case}:")
+        doc.table(table, f"certificate-{case}")
 
 
 def _sweep(doc, st, runs, ev, study_tol, renders, has_opt):

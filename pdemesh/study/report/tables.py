@@ -134,9 +134,8 @@ def display_columns(schema: Schema, df: pd.DataFrame, outputs: list[str]) -> pd.
     return pd.DataFrame(shown, index=df.index)
 
 
-def certificate_tables(schema: Schema, cert: dict) -> tuple[pd.DataFrame, pd.DataFrame]:
-    """The certificate's analyses (outputs in display units) and its checks."""
-    table = pd.DataFrame(cert["table"])
+def _certificate_columns(schema: Schema, table: pd.DataFrame) -> pd.DataFrame:
+    """The certificate's columns, each output as 'label [unit]' in display units."""
     shown = {}
     for col in table.columns:
         if col in schema:
@@ -144,9 +143,39 @@ def certificate_tables(schema: Schema, cert: dict) -> tuple[pd.DataFrame, pd.Dat
             shown[o.heading()] = table[col].astype(float) * o.scale
         else:
             shown[col] = table[col]
+    return pd.DataFrame(shown, index=table.index)
+
+
+def certificate_tables(schema: Schema, cert: dict) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """The certificate's analyses (outputs in display units) and its checks. The analyses
+    hold the outputs the verdict judges (``cert["checked"]``) and every other column but the
+    load cases' unchecked outputs, which :func:`certificate_case_tables` shows, one table per
+    case (a certificate from before it listed its cases keeps all its columns here)."""
+    table = pd.DataFrame(cert["table"])
+    apart = {o for names in (cert.get("cases") or {}).values() for o in names}
+    apart -= set(cert.get("checked") or [])
+    table = table[[c for c in table.columns if c not in apart]]
     checks = pd.DataFrame([{"check": c["check"],
                             "value %": 100 * c["value"] if "value" in c else None,
                             "limit %": 100 * c["limit"] if "limit" in c else None,
                             "result": "pass" if c["passed"] else "FAIL",
                             "detail": c.get("detail", "")} for c in cert["checks"]])
-    return pd.DataFrame(shown), checks
+    return _certificate_columns(schema, table), checks
+
+
+ROW_KEYS = ("mesh", "backend", "analysis")  # what names a row of the certificate
+
+
+def certificate_case_tables(schema: Schema, cert: dict) -> list[tuple[str, pd.DataFrame]]:
+    """(case, table) per load case of the certificate (``cert["cases"]``): every output of
+    the case, labelled with its name, in display units, in each (mesh, backend, analysis)
+    row that computed any of them (a final case: the native linear rows; no case: the
+    imperfect rows). A value the row did not compute is NaN."""
+    table = pd.DataFrame(cert["table"])
+    out = []
+    for case, names in (cert.get("cases") or {}).items():
+        values = table.reindex(columns=names).astype(float)
+        computed = values.notna().any(axis=1)
+        rows = pd.concat([table.reindex(columns=list(ROW_KEYS)), values], axis=1)[computed]
+        out.append((case, _certificate_columns(schema, rows.reset_index(drop=True))))
+    return out
