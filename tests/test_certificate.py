@@ -311,3 +311,25 @@ def test_the_report_shows_each_case_in_a_table_of_its_own(cased, tmp_path):
     for case in ("squeeze", "fill", "stack"):
         assert f'id="certificate-{case}"' in html
     assert "squeeze: force [N]" in html and "fill: max displacement [mm]" in html
+
+
+def test_verify_prints_each_case_in_a_table_of_its_own(cased, monkeypatch, capsys):
+    """`pdemesh verify`'s text: the main table, then one table per case with all its
+    outputs (the unconstrained ones absent from the main table)."""
+    import contextlib
+    import types
+
+    import pdemesh.study
+    from pdemesh.cli.verify import print_certificate
+
+    model, cert, _ = cased
+    monkeypatch.setattr(pdemesh.study, "open", lambda folder: contextlib.nullcontext(
+        types.SimpleNamespace(schema=model.schema)))
+    print_certificate({**cert.to_dict(), "run": "test"}, "unused", width=400)
+    text = capsys.readouterr().out
+    main_part, _, cases = text.partition("load case squeeze, all its outputs:")
+    assert "fill: max shear" not in main_part and "squeeze: stiffness" in main_part
+    assert cases.index("load case fill, all its outputs:") < cases.index(
+        "load case stack, all its outputs:")
+    for label in ("squeeze: force [N]", "fill: max shear ks [MPa]", "stack: buckling factor"):
+        assert label in cases
