@@ -27,8 +27,8 @@ Kinds (SI units; docs/theory.md, "Rigid platens"):
   pressed in by ``travel`` (m), linear elastic: ``force`` (N per pad), ``stiffness`` (N/m,
   pad force per closing 2 travel), ``max_shear``;
 - ``fill``: the contents' hydrostatic pressure (``density``, free surface ``level`` m above
-  the base, default the rim), the study's analysis: ``max_shear``, ``max_displacement``,
-  ``max_shear_ks`` (the KS bound, exact gradients).
+  the base, default the rim), the study's analysis: ``max_shear``, ``max_von_mises``,
+  ``max_displacement``, ``max_shear_ks`` (the KS bound, exact gradients).
 
 ``with_fill = "<fill case>"`` on a rim_line, stack or side_squeeze case adds that fill case's
 pressure to its own load (the bottom cup of a stack is full too): one analysis of both
@@ -76,7 +76,8 @@ OUTPUTS = {
     "top_load": (("crush_load", "N"), ("crush_load_perfect", "N"), ("knockdown", "-"),
                  ("travel_at_peak", "m"), ("stiffness", "N/m")),
     "side_squeeze": (("force", "N"), ("stiffness", "N/m"), ("max_shear", "Pa")),
-    "fill": (("max_shear", "Pa"), ("max_displacement", "m"), ("max_shear_ks", "Pa")),
+    "fill": (("max_shear", "Pa"), ("max_von_mises", "Pa"), ("max_displacement", "m"),
+             ("max_shear_ks", "Pa")),
 }
 GRAVITY = 9.81  # m/s^2, as pdemesh.shell.model.GRAVITY
 
