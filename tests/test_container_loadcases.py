@@ -94,7 +94,7 @@ def test_a_case_can_constrain_several_outputs(analysed):
         1 - a.info["stack.buckling_factor"] / 2.0, rel=1e-12)
 
 
-def test_a_final_case_stays_out_of_the_optimiser():
+def test_a_final_case_stays_out_of_the_optimiser(capsys):
     """``when = "final"``: the case runs in ``analyse`` (the report, the certificate), not in
     the optimiser's evaluations (``outputs``); its limits are requirements, not constraints."""
     case = {"name": "crush", "kind": "top_load", "travel": 2e-4, "load_steps": 4,
@@ -108,6 +108,24 @@ def test_a_final_case_stays_out_of_the_optimiser():
     assert a.info["crush.crush_load"] > 0 and a.info["crush.crush_load_limit"] == 1.0
     with pytest.raises(InputError, match="when"):
         cfg([{**case, "when": "sometimes"}])
+    # pdemesh analyse says whether each requirement holds, with its margin; a limit above
+    # the peak is violated by the same margin measured from the other side
+    from pdemesh.cli.analyse import print_summary
+    from pdemesh.container.requirements import requirement_rows
+
+    peak = a.info["crush.crush_load"]
+    (row,) = requirement_rows(model, a.info)
+    assert (row["output"], row["sense"], row["status"]) == ("crush.crush_load", ">=", "held")
+    assert row["margin"] == pytest.approx(peak - 1.0)
+    (high,) = requirement_rows(model, {**a.info, "crush.crush_load_limit": 2 * peak})
+    assert high["status"] == "violated" and high["margin"] == pytest.approx(-0.5)
+    (none,) = requirement_rows(model, {})
+    assert none["status"] == "not computed"
+    summary = {**a.info, "design": {}, "status": "ok", "requirements": [high]}
+    summary.pop("fe_iterations", None)
+    print_summary(summary, model.schema)
+    out = capsys.readouterr().out
+    assert "requirement" in out and "violated, margin -50.00 %" in out
 
 
 def test_a_case_without_imperfections_is_the_perfect_crush(analysed):

@@ -33,6 +33,7 @@ def register(sub) -> None:
 
 def run(args) -> int:
     from pdemesh.container import ContainerModel
+    from pdemesh.container.requirements import requirement_rows
     from pdemesh.study.folder import prepare_folder
     from pdemesh.study.spec import load
     from pdemesh.study.summary import constraint_rows
@@ -62,6 +63,7 @@ def run(args) -> int:
         f, eq, ineq = schema.evaluate(an.info, model.reference)
         summary.update(an.info)
         summary["constraints"] = constraint_rows(schema, an.info, eq, ineq, {}, 1e-6)
+        summary["requirements"] = requirement_rows(model, an.info)
         summary["warnings"] = schema.warnings(an.info)
         prepare_folder(out)
         from pdemesh.shell.vtk import write_vtu
@@ -116,6 +118,14 @@ def print_summary(s: dict, schema) -> None:
         print(f"{row['label']:<34} {o.show(row['value']):12.5g} {o.shown_unit:<5} limit "
               f"{lim:.5g} {o.shown_unit}  ({row['status']}, {distance(row, schema)})")
         shown.add(row["output"])
+    for row in s.get("requirements", []):
+        o = schema[row["output"]]
+        value = "-" if row["value"] is None else f"{o.show(row['value']):.5g}"
+        margin = "" if row["margin"] is None else f", margin {100 * row['margin']:+.2f} %"
+        lim = "-" if row["limit"] is None else f"{o.show(row['limit']):.5g}"
+        print(f"requirement {o.label} {row['sense']} {lim} {o.shown_unit}: {value} "
+              f"{o.shown_unit} ({row['status']}{margin}; final case, not in the optimiser)")
+        shown.update((row["output"], f"{row['output']}_limit"))
     for o in schema.summary_outputs():
         if o.name in s and o.name not in shown:
             print(f"{o.label:<34} {o.show(s[o.name]):12.5g} {o.shown_unit}")

@@ -63,3 +63,22 @@ def requirement_checks(table: pd.DataFrame, model, limits: dict) -> list[dict]:
 
 
 __all__ = ["final_requirements", "requirement_checks", "requirement_outputs"]
+
+
+def requirement_rows(model, info: dict) -> list[dict]:
+    """One row per final requirement on one analysis (``info`` of ``analyse(...,
+    final=True)``): output, sense, value, limit (SI), status ("held", "violated" or
+    "not computed") and margin (the value's relative distance from its limit, positive when
+    held); what ``pdemesh analyse`` prints and its JSON carries."""
+    rows = []
+    for name, sense, limit in final_requirements(model):
+        value, lim = info.get(name), info.get(limit)
+        row = {"output": name, "sense": sense, "value": value, "limit": lim,
+               "status": "not computed", "margin": None}
+        if value is not None and lim is not None:
+            held = value >= lim if sense == ">=" else value <= lim
+            margin = (value - lim) / abs(lim) if lim else None
+            row.update(status="held" if held else "violated",
+                       margin=None if margin is None else (margin if sense == ">=" else -margin))
+        rows.append(row)
+    return rows
