@@ -12,7 +12,8 @@ imperfection). ``QuasiStatic(...)``: a
 ``*STATIC`` step to a fraction of the travel, then an implicit ``*DYNAMIC`` step at a
 constant platen speed through the rest, which the wall's inertia carries through a snap;
 ccx 2.20 converges it only in sub-micrometre increments on the plastic wall, so it is meant
-for a short travel window around the peak (docs/theory.md, "Rigid platens").
+for a short travel window around the peak (docs/theory.md, "Rigid platens"; its
+``mass_scale`` scales the density, with the kinetic fraction flagged above KINETIC_LIMIT).
 The path has travel (m, the first platen's reference node), force (N, sum s RF_k over the
 platen's nodes, ``deck._platen_lines``), force_1 ... for further platens, work (J, the first
 platen's force integrated over its travel) and kinetic (J, of the printed corner velocities,

@@ -57,7 +57,11 @@ class QuasiStatic:
             step is unchanged. The inertia M / dt^2 that lets Newton pass the snap grows with
             it; the response stays quasi-static while the kinetic energy (which grows with
             mass_scale x speed^2) stays a small fraction of the platen's work up to the peak:
-            the result's message states that fraction (``crush.kinetic_fraction``)
+            the result's message states that fraction (``crush.kinetic_fraction``), flagged
+            above 1e-3. Necessary, not sufficient: on the imperfect cone wall the inertia
+            delays the snap and raises the peak first (x10 +0.14 %, x100 +0.9 % at fractions
+            1.5e-8 and 1.5e-7; docs/theory.md, "Rigid platens"): check a scaled peak
+            against a less scaled run
     """
 
     start: float = 0.25
