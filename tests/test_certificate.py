@@ -250,7 +250,7 @@ def test_every_row_carries_every_output_of_the_cases_it_computed(cased):
     t = cert.table
     assert (t["status"] == "ok").all(), t["status"]
     names = output_names(model.spec.load_cases)
-    assert len(names) == 3 + 3 + 6 and set(names) <= set(t.columns)
+    assert len(names) == 3 + 4 + 6 and set(names) <= set(t.columns)  # squeeze, fill, stack
     assert cert.cases == {c["name"]: [n for n in names if n.startswith(c["name"] + ".")]
                           for c in CASES}
     final = [n for n in names if n.startswith("stack.")]
