@@ -62,9 +62,6 @@ def requirement_checks(table: pd.DataFrame, model, limits: dict) -> list[dict]:
     return out
 
 
-__all__ = ["final_requirements", "requirement_checks", "requirement_outputs"]
-
-
 def requirement_rows(model, info: dict) -> list[dict]:
     """One row per final requirement on one analysis (``info`` of ``analyse(...,
     final=True)``): output, sense, value, limit (SI), status ("held", "violated" or
@@ -82,3 +79,7 @@ def requirement_rows(model, info: dict) -> list[dict]:
                        margin=None if margin is None else (margin if sense == ">=" else -margin))
         rows.append(row)
     return rows
+
+
+__all__ = ["final_requirements", "requirement_checks", "requirement_outputs",
+           "requirement_rows"]
