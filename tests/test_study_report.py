@@ -308,3 +308,21 @@ def test_requirements_read_the_case_limits():
                                                   ("stiffness", ">=", 1e6)))
     assert requirements(crush) == [("crush_load", ">=", 90.0)]
     assert requirements(LoadCase("sq", "side_squeeze", limits=(("max_shear", "<=", 1e6),))) == []
+
+
+def test_renders_run_the_final_cases_of_the_optimum_only(tmp_path, monkeypatch):
+    """The renders analyse the start as the optimiser saw it and the optimum (the last
+    design, whose force-travel figure the report draws) with its final load cases: a final
+    crush is minutes a design, and the start's would be drawn nowhere."""
+    from pdemesh.study.report import renders as renders_module
+    from pdemesh.study.report.document import Document
+
+    calls = []
+
+    class Recording:
+        def analyse(self, x, *, final=True):
+            calls.append((list(x), final))
+
+    monkeypatch.setattr(renders_module, "_model", lambda meta: Recording())
+    renders_module.renders(Document(tmp_path), {}, [("start", [1.0]), ("optimum", [2.0])])
+    assert calls == [([1.0], False), ([2.0], True)]

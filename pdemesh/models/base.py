@@ -192,8 +192,9 @@ class Model:
             out.append((info, time.perf_counter() - t0))
         return out
 
-    def analyse(self, x=None):
-        """The full analysis of design x for renders (None: this model has none)."""
+    def analyse(self, x=None, *, final: bool = True):
+        """The full analysis of design x for renders (None: this model has none); ``final``
+        False leaves out what only a chosen design runs (a container's final load cases)."""
         return None
 
     def share(self, folder) -> None:

@@ -57,16 +57,19 @@ def profiles(doc: Document, meta: dict, designs: list[tuple[str, list[float]]]) 
 
 def renders(doc: Document, meta: dict, designs: list[tuple[str, list[float]]]) -> list:
     """Renders of each (label, x), coloured by the stress field and by alpha, plus VTU files;
-    returns the (label, analysis) pairs it made (for the test-machine figure)."""
+    returns the (label, analysis) pairs it made (for the test-machine figure). Only the last
+    design (the optimum, whose force-travel figure the report draws) runs its final load
+    cases (``when = "final"``, the crush: minutes a design); the others are analysed as the
+    optimiser saw them."""
     try:
         model = _model(meta)
     except Exception as exc:  # noqa: BLE001 - a report without renders is still a report
         doc.para(f"No renders: the model could not be rebuilt from the log ({exc}).")
         return []
     analyses = []
-    for label, x in designs:
+    for k, (label, x) in enumerate(designs):
         try:
-            an = model.analyse(np.asarray(x, float))
+            an = model.analyse(np.asarray(x, float), final=k == len(designs) - 1)
         except Exception as exc:  # noqa: BLE001
             doc.para(f"{label}: analysis failed ({exc}).")
             continue
