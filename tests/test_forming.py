@@ -1,6 +1,7 @@
 """The vacuum-forming model of a thermoformed wall (pdemesh/container/forming.py;
 docs/theory.md, "Thermoformed walls: the forming model"): the closed form on a conical mould,
-conservation of the sheet, the container model it gives, bad input."""
+conservation of the sheet, the container model it gives, its draft-angle constraint, bad
+input."""
 
 import numpy as np
 import pytest
@@ -8,7 +9,15 @@ from test_thickness_profile import raw_cup
 
 from pdemesh.container import ContainerModel
 from pdemesh.container.config import parse
-from pdemesh.container.forming import SLIP, formed_mass, vacuum_form
+from pdemesh.container.forming import (
+    DRAFT_RHO,
+    MERIDIAN_U,
+    SLIP,
+    draft_angles,
+    draft_ks,
+    formed_mass,
+    vacuum_form,
+)
 from pdemesh.errors import GeometryError, InputError
 
 R1, H = 0.034, 0.055  # the test cup's rim radius and depth (m)
@@ -100,6 +109,28 @@ def test_bad_moulds():
         vacuum_form(R1 - 0.01 * zs, zs, 1e-3)
 
 
+def test_an_undercut_formed_as_vertical_for_the_draft_constraint():
+    """undercut=True (a study with draft_min) forms negative draft angles as 0: continuous
+    across 0, the vertical wall's own thickness for a wall whose angles are all negative."""
+    z = np.linspace(0.0, H, 400)
+
+    def gap(deg):  # +-deg of draft: the largest relative difference of the two walls
+        eps = np.tan(np.radians(deg))
+        inward = vacuum_form(R1 - eps * z, z, 1e-3).wall
+        outward = vacuum_form(R1 + eps * z, z, 1e-3, undercut=True).wall
+        return np.max(np.abs(outward / inward - 1))
+
+    # continuous at 0: the gap shrinks with the angle (1.16e-3 at 0.01 deg, measured; the
+    # rim's first contact alone differs by sin(0.01 deg) / 2 = 8.7e-5 of its 0.5)
+    assert gap(0.01) < 2e-3
+    assert gap(0.001) < 0.15 * gap(0.01)
+    vertical = vacuum_form(np.full_like(z, R1), z, 1e-3).wall
+    steep = vacuum_form(R1 + 0.1 * z, z, 1e-3, undercut=True).wall
+    # the same angles (0) along a longer wall: the thicknesses differ with r alone
+    assert np.all(np.isfinite(steep)) and np.all(steep > 0)
+    assert steep[0] == pytest.approx(vertical[0], rel=1e-12)  # the rim's first contact
+
+
 def test_the_formed_container():
     # sticking contact (slip 0): its upper wall has the closed form below
     raw = raw_cup(forming={"gauge": 5e-4, "corner_radius": 1e-3, "slip": 0.0})
@@ -138,3 +169,78 @@ def test_forming_input_errors():
     raw["variables"] = [{"name": "c1.scale_r", "lower": 0.7, "upper": 1.6, "start": 1.5}]
     with pytest.raises(InputError, match="cannot be vacuum-formed.*undercut"):
         ContainerModel(parse(raw, "cup.toml"))
+
+
+@pytest.mark.parametrize("beta", [0.5, 10.3, 20.0])
+def test_the_draft_of_a_conical_mould(beta):
+    """A cone of half-angle beta has the draft beta everywhere (np.gradient is exact on
+    linear data); the KS bound lies below it by ln(n) / rho at most, here exactly (equal
+    angles); an undercut gives a negative draft."""
+    r, z = cone(beta, MERIDIAN_U)
+    b = draft_angles(r, z)
+    assert np.allclose(b, np.radians(beta), rtol=0, atol=1e-12)
+    assert draft_ks(b) == pytest.approx(np.radians(beta) - np.log(MERIDIAN_U) / DRAFT_RHO,
+                                        abs=1e-12)
+    assert np.all(draft_angles(R1 + 0.1 * z, z) < 0)
+    # one low sample among higher ones: the bound within ln(n) / rho below it
+    b2 = np.r_[np.full(800, 0.2), 0.05]
+    assert 0.05 - np.log(801) / DRAFT_RHO <= draft_ks(b2) <= 0.05
+
+
+def test_the_draft_constraint_of_a_formed_cup():
+    """[model.forming] draft_min (deg) constrains the KS bound of the wall's draft; the
+    test cup is the cone of half-angle atan(10 / 55) = 10.3 deg; the gradient (central
+    differences of the meridian alone) against central differences of the whole model."""
+    raw = raw_cup(forming={"gauge": 5e-4, "draft_min": 2.0})
+    raw["variables"] = [{"name": "d1.scale_r", "lower": 0.8, "upper": 1.3, "start": 1.05},
+                        {"name": "forming.gauge", "lower": 2e-4, "upper": 1e-3, "start": 6e-4}]
+    model = ContainerModel(parse(raw, "cup.toml"))
+    c = {c.name: c for c in model.schema.constraints}["draft"]
+    assert (c.output, c.sense, c.limit, c.shows) == ("min_draft_ks", ">=", "draft_min",
+                                                     "min_draft")
+    info = model.outputs(model.x0)
+    assert info["draft_min"] == pytest.approx(np.radians(2.0), rel=1e-15)
+    assert 0 < info["min_draft"] - info["min_draft_ks"] <= np.log(MERIDIAN_U) / DRAFT_RHO
+    # d1 (the rim's derivative ring) pulled out to 1.05 steepens the upper wall: the least
+    # draft is no longer the cone's
+    assert np.degrees(info["min_draft"]) < np.degrees(np.arctan(10 / 55)) - 1.0
+    names = ["min_draft", "min_draft_ks", "draft_min"]
+    grads = model.gradient(model.x0, names)
+    x = model.x0
+    for j, name in enumerate(model.names):
+        h = 1e-5 * max(1.0, abs(x[j]))
+        xp, xm = x.copy(), x.copy()
+        xp[j] += h
+        xm[j] -= h
+        p, m = model.outputs(xp), model.outputs(xm)
+        for k in names:
+            fd = (p[k] - m[k]) / (2 * h)
+            # the meridian's differences at 1e-6 against the model's at 1e-5: both
+            # central, O(h^2) apart; 1e-5 of the largest slope (0.36 rad per unit of
+            # d1.scale_r here) is far above both errors and far below a wrong slope
+            assert abs(grads[k][j] - fd) <= 1e-5 * max(1.0, abs(fd)), (k, name, grads[k][j],
+                                                                       fd)
+    assert grads["min_draft"][1] == 0.0 and grads["draft_min"].tolist() == [0.0, 0.0]
+    assert abs(grads["min_draft_ks"][0]) > 0.1
+    # an undercut design is evaluated (formed as vertical where it widens), its draft
+    # constraint violated: the optimiser sees the violation, not a failed evaluation
+    bulged = model.outputs(np.array([1.25, 6e-4]))
+    assert bulged["min_draft"] < 0 and bulged["min_draft_ks"] < bulged["min_draft"]
+    assert np.isfinite(bulged["stress_ks"]) and bulged["formed_min_thickness"] > 0
+    # without draft_min the angles are outputs, with no constraint
+    plain = ContainerModel(parse(raw_cup(forming={"gauge": 5e-4}), "cup.toml"))
+    assert "draft" not in {c.name for c in plain.schema.constraints}
+    # the PDE surface reproduces the cone to 0.6 um in r: its draft to 2e-4 relative
+    # (10.3028 to 10.3070 deg along the wall, measured)
+    assert plain.outputs(plain.x0)["min_draft"] == pytest.approx(np.arctan(10 / 55), rel=1e-3)
+    raw["model"]["forming"].pop("draft_min")
+    strict = ContainerModel(parse(raw, "cup.toml"))
+    with pytest.raises(GeometryError, match="undercut"):
+        strict.outputs(np.array([1.25, 6e-4]))  # refused without the constraint
+
+
+@pytest.mark.parametrize("value, why", [(0.0, "must be > 0"), (-1.0, "must be > 0"),
+                                        (60.0, "must be <= 45")])
+def test_draft_min_input_errors(value, why):
+    with pytest.raises(InputError, match=f"draft_min.*{why}"):
+        parse(raw_cup(forming={"gauge": 5e-4, "draft_min": value}), "cup.toml")

@@ -285,15 +285,18 @@ def _parse_model(raw, source: str) -> ContainerSpec:
 
 
 def _parse_forming(sec: Section) -> FormingSpec | None:
-    """[model.forming]: ``gauge`` (m), ``corner_radius`` (m, default 1 mm) and ``slip`` (in
-    [0, 1], default the calibrated ``forming.SLIP``)."""
+    """[model.forming]: ``gauge`` (m), ``corner_radius`` (m, default 1 mm), ``slip`` (in
+    [0, 1], default the calibrated ``forming.SLIP``) and ``draft_min`` (deg, in (0, 45]; none:
+    no draft constraint)."""
     if not sec.has("forming"):
         sec.used.add("forming")
         return None
     f = sec.table("forming")
+    draft = f.finite("draft_min", None, positive=True, hi=45.0) if "draft_min" in f.raw \
+        else None
     spec = FormingSpec(gauge=f.finite("gauge", None, positive=True),
                        corner_radius=f.finite("corner_radius", 1e-3, positive=True, hi=0.02),
-                       slip=f.finite("slip", SLIP, nonneg=True, hi=1.0))
+                       slip=f.finite("slip", SLIP, nonneg=True, hi=1.0), draft_min=draft)
     f.done()
     return spec
 

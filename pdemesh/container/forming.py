@@ -97,20 +97,26 @@ class _Sheet:
 MAX_NEWTON = 50  # Newton steps of one conservation update (quadratic: 4-6 are taken)
 
 
-def vacuum_form(r, depth, corner_radius: float, slip: float = 0.0) -> FormedWall:
+def vacuum_form(r, depth, corner_radius: float, slip: float = 0.0, *,
+                undercut: bool = False) -> FormedWall:
     """The forming of a mould with meridian (r, depth) (m; from the rim, depth 0, down to
     the base corner, depth H; r > 0), flat base at depth H. ``slip`` in [0, 1): the fraction
     of the free sheet's thinning strain that sheet in contact still takes (0: sticking
     contact; docs/theory.md, "Thermoformed walls: the forming model"). GeometryError for a
     mould the model cannot form: an undercut (r growing downwards), a mould so shallow
     that the first cap touches the base before the wall, or a corner radius the fillet
-    never reaches."""
+    never reaches. ``undercut=True`` forms an undercut wall as if its negative draft angles
+    were 0 (a continuous extension for an optimiser whose draft constraint rejects such a
+    design; docs/theory.md, "The draft angle"); a wall turning back up is refused always."""
     r, depth = np.asarray(r, float), np.asarray(depth, float)
     # resample by arc length: the stages step along the wall
     s = np.r_[0.0, np.cumsum(np.hypot(np.diff(r), np.diff(depth)))]
     grid = np.linspace(0.0, s[-1], SAMPLES + 1)
     rr, zz = np.interp(grid, s, r), np.interp(grid, s, depth)
     sb, cb, _ = _angles(rr, zz)
+    if undercut and np.all(cb > 0):
+        cb = np.where(sb < 0, 1.0, cb)
+        sb = np.maximum(sb, 0.0)
     if np.any(sb < -1e-9) or np.any(cb <= 0):
         raise GeometryError("the wall has an undercut (it widens downwards): a female mould "
                             "cannot form and release it")
@@ -177,12 +183,15 @@ SLIP = 0.25
 @dataclass(frozen=True)
 class FormingSpec:
     """``[model.forming]``: the sheet ``gauge`` (m, the start value of the ``forming.gauge``
-    variable), the mould's ``corner_radius`` (m) where wall meets base and the contact's
-    ``slip`` (default :data:`SLIP`, the calibrated value; 0: sticking contact)."""
+    variable), the mould's ``corner_radius`` (m) where wall meets base, the contact's
+    ``slip`` (default :data:`SLIP`, the calibrated value; 0: sticking contact) and
+    ``draft_min`` (deg, or None): the least draft angle of the wall the mould needs to
+    release the part, a constraint on :func:`draft_ks` when given."""
 
     gauge: float
     corner_radius: float = 1e-3
     slip: float = SLIP
+    draft_min: float | None = None
 
     def gauge_of(self, values: dict) -> float:
         return values.get("forming.gauge", self.gauge)
@@ -205,7 +214,8 @@ def design_meridian(surface, axis):
 def design_ratio(spec: FormingSpec, surface, axis):
     """(u from the rim down, h / gauge there) of a design formed into a mould of its shape."""
     u, r, depth = design_meridian(surface, axis)
-    return u, vacuum_form(r, depth, spec.corner_radius, spec.slip).wall
+    return u, vacuum_form(r, depth, spec.corner_radius, spec.slip,
+                          undercut=spec.draft_min is not None).wall
 
 
 def element_thickness(spec: FormingSpec, values: dict, wall, surface, axis) -> np.ndarray:
@@ -214,3 +224,31 @@ def element_thickness(spec: FormingSpec, values: dict, wall, surface, axis) -> n
     u, ratio = design_ratio(spec, surface, axis)
     uc = wall.uv[wall.triangles, 0].mean(axis=1)
     return spec.gauge_of(values) * np.interp(uc, u[::-1], ratio[::-1])
+
+
+# The KS bound of the draft angle: below the least sampled angle by at most
+# ln(MERIDIAN_U) / DRAFT_RHO = 1.7e-3 rad (0.096 deg), smooth on the scale of 1 / DRAFT_RHO.
+DRAFT_RHO = 4000.0  # 1/rad
+
+
+def draft_angles(r, depth) -> np.ndarray:
+    """The wall's draft angle beta (rad) from the vertical at each sample of the meridian
+    (r, depth) (m; from the rim down): beta > 0 where the wall narrows downwards, as a female
+    mould needs to release the part; beta < 0 is an undercut."""
+    sb, cb, _ = _angles(np.asarray(r, float), np.asarray(depth, float))
+    return np.arctan2(sb, cb)
+
+
+def draft_ks(beta: np.ndarray, rho: float = DRAFT_RHO) -> float:
+    """The Kreisselmeier-Steinhauser lower bound of the angles ``beta`` (rad):
+    -log(sum exp(-rho beta)) / rho, within ln(len(beta)) / rho below their minimum."""
+    b = np.asarray(beta, float)
+    low = float(b.min())
+    return low - float(np.log(np.sum(np.exp(-rho * (b - low))))) / rho
+
+
+def design_draft(surface, axis) -> tuple[float, float]:
+    """(least draft angle, its KS bound) (rad) of the design's mean meridian."""
+    _, r, depth = design_meridian(surface, axis)
+    beta = draft_angles(r, depth)
+    return float(beta.min()), draft_ks(beta)

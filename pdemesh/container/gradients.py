@@ -272,6 +272,30 @@ def formed_thickness_derivative(model, x: np.ndarray, wall, thickness: np.ndarra
     return out
 
 
+def draft_derivatives(model, x: np.ndarray) -> dict:
+    """{"min_draft", "min_draft_ks": (n_vars,)} d(draft angle)/dx (rad per variable unit) of
+    a formed wall, by central differences of the mean meridian alone (steps FORMING_STEP x
+    max(1, |x_j|), as :func:`formed_thickness_derivative`; the sheet gauge does not move the
+    meridian). The least angle's derivative is that of its sample, one-sided where two
+    samples tie (a kink of the minimum; the KS bound is the smooth one)."""
+    from pdemesh.container import forming
+
+    def drafts(xv):
+        d = model.design(xv)
+        return np.array(forming.design_draft(d.surface, bands.axis_of(d)))
+
+    out = np.zeros((2, len(model.names)))
+    for j, name in enumerate(model.names):
+        if name == "forming.gauge":
+            continue
+        h = FORMING_STEP * max(1.0, abs(float(x[j])))
+        xp, xm = x.copy(), x.copy()
+        xp[j] += h
+        xm[j] -= h
+        out[:, j] = (drafts(xp) - drafts(xm)) / (2 * h)
+    return {"min_draft": out[0], "min_draft_ks": out[1]}
+
+
 def element_thickness_derivative(model, values: dict, n_elements: int, names) -> np.ndarray:
     """(n_elements, n_vars) d(element thickness)/dx, the band masks fixed (a uniform wall
     with bands; a formed wall: :func:`formed_thickness_derivative`)."""
@@ -390,7 +414,8 @@ def differentiable(model) -> frozenset:
         shape_only = {"volume", "wall_area", "base_area"}
         return frozenset(shape_only | set(model.constant_outputs))
     if model.spec.forming is not None:  # the mass and the gauge exact, the shell through
-        own = {*GEOMETRY_OUTPUTS, "thickness"}  # formed_thickness_derivative
+        # formed_thickness_derivative, the draft angles through draft_derivatives
+        own = {*GEOMETRY_OUTPUTS, "thickness", "min_draft", "min_draft_ks"}
         return frozenset(own | set(model.constant_outputs) | shell_differentiable(model))
     own = {*GEOMETRY_OUTPUTS, "thickness", *(f"{b}_thickness" for b in model.bands)}
     return frozenset(own | set(model.constant_outputs) | shell_differentiable(model))
@@ -424,6 +449,8 @@ def outputs_and_gradient(model, x, names=None) -> tuple[dict, dict]:
     dt, dband = thickness_derivatives(model, d.values, model.names)
     geo.update({"thickness": dt, **{f"{b}_thickness": v for b, v in dband.items()}})
     grads.update({k: v for k, v in geo.items() if k in want})
+    if want & {"min_draft", "min_draft_ks"}:
+        grads.update({k: v for k, v in draft_derivatives(model, x).items() if k in want})
     if shell:
         wall = analysis.mesh
         dX = node_motion(model, d, wall, u_edges, sens)

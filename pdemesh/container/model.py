@@ -135,7 +135,9 @@ class ContainerModel(Model):
         self.reference = self.mass_ref = self._mass(m0, d, edges)
         # the load cases' constraint limits are constants too (zero gradients)
         self.constant_outputs = type(self).constant_outputs | {
-            limit for _, _, limit, _ in loadcases.constraints(self.spec.load_cases)}
+            limit for _, _, limit, _ in loadcases.constraints(self.spec.load_cases)} | (
+            {"draft_min"} if self.spec.forming is not None
+            and self.spec.forming.draft_min is not None else set())
 
     def share(self, folder) -> None:
         """The pool's shared folder (or None) for the FD probes' base modes and claims."""
@@ -193,6 +195,15 @@ class ContainerModel(Model):
             return self.element_thickness(d.values, wall.n_triangles)
         return thickness_profile.element_thickness(profile, d.values, wall,
                                                    self.meridian_fraction(d))
+
+    def _draft(self, d: Design) -> dict:
+        """The formed wall's least draft angle and its KS bound (rad), and the limit (rad)
+        when ``[model.forming] draft_min`` (deg) asks for one."""
+        low, ks = forming.design_draft(d.surface, bands.axis_of(d))
+        out = {"min_draft": low, "min_draft_ks": ks}
+        if self.spec.forming.draft_min is not None:
+            out["draft_min"] = float(np.radians(self.spec.forming.draft_min))
+        return out
 
     def meridian_fraction(self, d: Design) -> thickness_profile.MeridianFraction:
         """s(u) of design d (the thickness profile's coordinate along the wall), built once
@@ -315,6 +326,8 @@ class ContainerModel(Model):
             "inverted": n_inverted, "n_triangles": wall.n_triangles,
             "n_vertices": wall.n_vertices, "stress_limit": self.limit,
         }
+        if self.spec.forming is not None:
+            info.update(self._draft(d))
         warned = bands.warnings_of(self.cfg, d.values)
         if warned:  # plain data (one string), for the log and the report
             info["warnings"] = "; ".join(warned)

@@ -22,6 +22,35 @@ def _thickness_label(spec: ContainerSpec) -> str:
     return "wall thickness" if spec.thickness_profile is None else "thinnest wall thickness"
 
 
+def _forming_outputs(spec: ContainerSpec) -> tuple[Output, ...]:
+    """The outputs of a vacuum-formed wall: its thinnest element and its draft angles."""
+    if spec.forming is None:
+        return ()
+    deg = {"unit": "rad", "display_unit": "deg", "scale": 180.0 / 3.141592653589793}
+    return (
+        Output("formed_min_thickness", "thinnest formed wall", "m", "um", 1e6,
+               description="the vacuum-formed wall's thinnest element (the sheet gauge is "
+               "'thickness')"),
+        Output("min_draft", "least draft angle of the wall", **deg,
+               description="from the vertical, on the mean meridian: below 0 an undercut, "
+               "which a female mould cannot release"),
+        Output("min_draft_ks", "draft angle, KS bound", **deg,
+               description="smooth lower bound, what the optimiser constrains"),
+        *((Output("draft_min", "draft angle required", **deg),)
+          if spec.forming.draft_min is not None else ()),
+    )
+
+
+def _draft_constraint(spec: ContainerSpec) -> tuple[Constraint, ...]:
+    """The draft-angle constraint of ``[model.forming] draft_min``, absolute in radians:
+    relative to a 1 deg limit it would be 57 times steeper than the angle (a 10 deg undercut
+    a violation of 11)."""
+    if spec.forming is None or spec.forming.draft_min is None:
+        return ()
+    return (Constraint("draft", "min_draft_ks", ">=", "draft_min", "draft angle >= minimum",
+                       normalise="absolute", shows="min_draft"),)
+
+
 def schema(spec: ContainerSpec) -> Schema:
     """The schema of a container model with this [model] section."""
     measure = "max shear stress" if spec.stress_measure == "max_shear" else "von Mises stress"
@@ -39,9 +68,7 @@ def schema(spec: ContainerSpec) -> Schema:
             Output(f"{name}_thickness", f"{label} thickness", "m", "um", 1e6),
             Output(f"{name}_width", f"{label} width along the wall", "m", "mm", 1e3,
                    description="whole element rows of the study mesh, at the start design"))),
-        *((Output("formed_min_thickness", "thinnest formed wall", "m", "um", 1e6,
-                  description="the vacuum-formed wall's thinnest element (the sheet gauge is "
-                  "'thickness')"),) if spec.forming is not None else ()),
+        *_forming_outputs(spec),
         Output("stress", f"{measure}{region}", **mpa,
                description="true maximum over the constrained elements"),
         Output("stress_ks", f"{measure}, KS bound", **mpa,
@@ -89,6 +116,7 @@ def schema(spec: ContainerSpec) -> Schema:
         )
         constraints += (Constraint("buckling", "buckling_factor_ks", ">=", "buckling_min",
                                    "buckling factor >= minimum", shows="buckling_factor"),)
+    constraints += _draft_constraint(spec)
     # [[model.load_cases]]: <case>.<output> and their constraints (pdemesh.container.loadcases)
     constraints += tuple(Constraint(name, name, sense, limit, label) for name, sense, limit,
                          label in loadcases.constraints(spec.load_cases))
