@@ -20,3 +20,14 @@ def ccx():
             pytest.fail("ccx (calculix-ccx) is not installed in CI: CalculiX tests must run")
         pytest.skip("ccx not installed (apt-get install calculix-ccx)")
     return path
+
+
+@pytest.fixture(autouse=True)
+def _fresh_crush_memo():
+    """Each test starts without the crushes of earlier tests (pdemesh.container.crushmemo):
+    a test that patches the crush must see its patch, not an earlier test's result."""
+    from pdemesh.container import crushmemo
+
+    crushmemo.clear()
+    yield
+    crushmemo.clear()

@@ -128,6 +128,42 @@ def test_a_final_case_stays_out_of_the_optimiser(capsys):
     assert "requirement" in out and "violated, margin -50.00 %" in out
 
 
+def test_the_optimum_is_crushed_once(monkeypatch):
+    """The certificate and the report analyse the optimum with its final cases, one after
+    the other: the second analysis takes the crush from the process's memo (the same
+    outputs and paths, no second crush); another design, or another case, crushes anew."""
+    import pdemesh.shell
+    from pdemesh.container import crushmemo
+
+    case = {"name": "crush", "kind": "top_load", "travel": 2e-4, "load_steps": 4,
+            "when": "final"}
+    model = ContainerModel(cfg([case]))
+    calls = []
+    real = pdemesh.shell.crush
+
+    def counted(*args, **kwargs):
+        calls.append(1)
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(pdemesh.shell, "crush", counted)
+    a = model.analyse(model.x0)
+    assert len(calls) == 1
+    b = model.analyse(model.x0)
+    assert len(calls) == 1  # the memo's
+    assert b.info["crush.crush_load"] == a.info["crush.crush_load"]
+    assert b.curves["crush"].equals(a.curves["crush"])
+    b.curves["crush"].loc[0, "force"] = -1.0  # a copy: the memo keeps its own
+    assert model.analyse(model.x0).curves["crush"].equals(a.curves["crush"])
+    x = model.x0.copy()
+    x[0] *= 1.01
+    model.analyse(x)
+    assert len(calls) == 2
+    other = ContainerModel(cfg([{**case, "travel": 3e-4}]))
+    other.analyse(other.x0)
+    assert len(calls) == 3
+    assert len(crushmemo._MEMO) == 3 <= crushmemo.MEMO_SIZE
+
+
 def test_a_case_without_imperfections_is_the_perfect_crush(analysed):
     """Today's top_load (no imperfection asked): one crush, its peak is both the crushing load
     and the perfect one; the paths of the platen cases are kept with the analysis."""

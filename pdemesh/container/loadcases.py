@@ -315,12 +315,29 @@ def evaluate(case: LoadCase, model, rim: np.ndarray, solve_study, info: dict,
     elif k == "top_load":
         m = _platen_model(replace(model, material=info.get("plastic", model.material)),
                           [Platen(rim, (0, 0, -1), 0.0, "held")])
-        out = _top_load(case, m, be, curves)
+        out = _memo_top_load(case, m, be, curves)
     else:  # side_squeeze
         out = lc.squeeze(case, model, solves, extra, keep)
     for output, _, limit in case.limits:
         out[f"{output}_limit"] = limit
     return {f"{case.name}.{key}": float(v) for key, v in out.items()}
+
+
+def _memo_top_load(case: LoadCase, m, be: dict, curves: dict | None) -> dict:
+    """``_top_load`` through the process's memo of recent crushes (``crushmemo``)."""
+    from pdemesh.container import crushmemo
+
+    k = crushmemo.key(case, m, be)
+    hit = crushmemo.get(k)
+    if hit is None:
+        got: dict = {}
+        out = _top_load(case, m, be, got)
+        crushmemo.put(k, out, got.get(case.name))
+        hit = crushmemo.get(k)
+    out, paths = hit
+    if curves is not None and paths is not None:
+        curves[case.name] = paths
+    return out
 
 
 def _top_load(case: LoadCase, m, be: dict, curves: dict | None) -> dict:
