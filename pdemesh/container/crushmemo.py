@@ -22,7 +22,8 @@ _MEMO: OrderedDict = OrderedDict()
 
 
 def _bytes(a) -> bytes:
-    return b"-" if a is None else np.ascontiguousarray(a).tobytes()
+    """An array's (or a number's) bytes; None: a marker no array has."""
+    return b"-" if a is None else np.ascontiguousarray(np.asarray(a)).tobytes()
 
 
 def key(case, model, backend: dict) -> str:
@@ -31,12 +32,11 @@ def key(case, model, backend: dict) -> str:
     h = hashlib.sha256()
     for a in (model.nodes, model.triangles, model.thickness, model.fixed, model.loads,
               model.midside, model.pressure):
-        h.update(_bytes(np.asarray(a)) if a is not None else b"-")
-        h.update(b"|")
+        h.update(_bytes(a) + b"|")
     h.update(repr((model.material, model.pressure_follows, case, sorted(backend.items())))
              .encode())
     for p in model.platens:
-        h.update(_bytes(np.asarray(p.nodes)))
+        h.update(_bytes(p.nodes))
         h.update(repr((p.direction, p.travel, p.lateral)).encode())
     return h.hexdigest()
 

@@ -329,11 +329,10 @@ def _memo_top_load(case: LoadCase, m, be: dict, curves: dict | None) -> dict:
 
     k = crushmemo.key(case, m, be)
     hit = crushmemo.get(k)
-    if hit is None:
+    if hit is None:  # the memo keeps copies: these stay the caller's
         got: dict = {}
-        out = _top_load(case, m, be, got)
-        crushmemo.put(k, out, got.get(case.name))
-        hit = crushmemo.get(k)
+        hit = _top_load(case, m, be, got), got.get(case.name)
+        crushmemo.put(k, *hit)
     out, paths = hit
     if curves is not None and paths is not None:
         curves[case.name] = paths
